@@ -54,12 +54,11 @@ def run_one(grid: float, export: str, quality: bool) -> dict:
     start = time.perf_counter()
     from mesher.export import write_mesh
     from mesher.stack import mesh_cfd, paper_settings
-    from mesher.surface import read_surface
+    from mesher.surface import read_surfaces
 
     imports_s = time.perf_counter() - start
     t = time.perf_counter()
-    head = read_surface(HEAD)
-    mask = read_surface(MASK)
+    head, mask = read_surfaces([HEAD, MASK])
     load_s = time.perf_counter() - t
     t = time.perf_counter()
     result = mesh_cfd(head, mask, paper_settings(grid_mm=grid, refine_mm=grid / 2))

@@ -29,11 +29,11 @@ def one_run(grid_mm: float, layers: int, out_dir: str) -> dict:
     from mesher.export import write_mesh
     from mesher.levels import UniformCount
     from mesher.pipeline import MeshSettings, mesh_two_surfaces
-    from mesher.surface import read_surface
+    from mesher.surface import read_surfaces
 
     imports = time.perf_counter() - start
     t0 = time.perf_counter()
-    head, mask = read_surface(HEAD), read_surface(MASK)
+    head, mask = read_surfaces([HEAD, MASK])
     load = time.perf_counter() - t0
     result = mesh_two_surfaces(head, mask, MeshSettings(grid_mm=grid_mm, layers=UniformCount(layers)))
     t1 = time.perf_counter()

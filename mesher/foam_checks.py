@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import vec3
 from .topology import FaceTopology, face_topology
 
 #: checkMesh calls a face highly skewed above this value.
@@ -22,34 +23,26 @@ FOAM_MAX_SKEWNESS = 4.0
 FOAM_MAX_NON_ORTHOGONALITY_DEG = 90.0
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (n, 3) arrays (faster than np.cross for this shape)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
-
-
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1] + a[:, 2] * b[:, 2]
-
-
-def _norm(a: np.ndarray) -> np.ndarray:
-    return np.sqrt(_dot(a, a))
-
-
 def wedge_centroids(points: np.ndarray, wedges: np.ndarray) -> np.ndarray:
     """(k, 3) float64: volume centroids of wedges (three-tetrahedron split)."""
-    corner = [points[wedges[:, k]] for k in range(6)]
-    total = np.zeros((len(wedges), 3))
+    return _wedge_centroids_t(np.ascontiguousarray(points.T), wedges).T
+
+
+def _wedge_centroids_t(points_t: np.ndarray, wedges: np.ndarray) -> np.ndarray:
+    """(3, k) float64: :func:`wedge_centroids`, component-first."""
+    corner = [vec3.gather(points_t, wedges[:, k]) for k in range(6)]
+    total = np.zeros((3, len(wedges)))
     weight = np.zeros(len(wedges))
     for a, b, c, d in ((0, 1, 2, 3), (1, 2, 3, 4), (2, 3, 4, 5)):
         pa = corner[a]
-        vol = _dot(corner[b] - pa, _cross(corner[c] - pa, corner[d] - pa)) / 6.0
-        total += vol[:, None] * (pa + corner[b] + corner[c] + corner[d]) / 4.0
+        vol = vec3.dot(corner[b] - pa, vec3.cross(corner[c] - pa, corner[d] - pa))
+        total += vol * (pa + corner[b] + corner[c] + corner[d])
         weight += vol
-    return total / np.where(np.abs(weight) > 0, weight, 1.0)[:, None]
+    # The factors 1/6 (volumes) and 1/4 (tetrahedron centroids) cancel to 1/4.
+    weight *= 4.0
+    weight[weight == 0] = 1.0
+    total /= weight
+    return total
 
 
 def face_centres_areas(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -66,22 +59,44 @@ def face_centres_areas(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarra
     areas : (f, 3) float64
         Area-weighted normals (right-hand rule over the node order).
     """
-    s = faces.shape[1]
-    corner = [points[faces[:, k]] for k in range(s)]
+    corner = [vec3.gather(np.ascontiguousarray(points.T), faces[:, k]) for k in range(faces.shape[1])]
+    centres, areas = _face_centres_areas_t(corner)
+    return centres.T, areas.T
+
+
+def _face_centres_areas_t(corner: list) -> tuple[np.ndarray, np.ndarray]:
+    """Centres and area vectors (3, f) of faces from their s corners (3, f) each.
+
+    OpenFOAM's ``primitiveMeshFaceCentresAndAreas``: a triangle's centre is
+    its vertex mean; a polygon is split into triangles to its vertex mean,
+    whose centres are averaged by area.
+    """
+    s = len(corner)
     if s == 3:
-        return (corner[0] + corner[1] + corner[2]) / 3.0, 0.5 * _cross(corner[1] - corner[0], corner[2] - corner[0])
-    mid = sum(corner) / s
+        centres = corner[0] + corner[1]
+        centres += corner[2]
+        centres /= 3.0
+        areas = vec3.cross(corner[1] - corner[0], corner[2] - corner[0])
+        areas *= 0.5
+        return centres, areas
+    mid = corner[0] + corner[1]
+    for k in range(2, s):
+        mid += corner[k]
+    mid /= s
     centres = np.zeros_like(mid)
     areas = np.zeros_like(mid)
-    mags = np.zeros(len(faces))
+    mags = np.zeros(mid.shape[1])
     for k in range(s):
         a, b = corner[k], corner[(k + 1) % s]
-        n = 0.5 * _cross(b - a, mid - a)
-        m = _norm(n)
-        centres += m[:, None] * (a + b + mid) / 3.0
+        n = vec3.cross(b - a, mid - a)
+        m = vec3.norm(n)
+        centres += m * (a + b + mid)
         areas += n
         mags += m
-    centres /= np.where(mags > 0, mags, 1.0)[:, None]
+    mags *= 3.0
+    mags[mags == 0] = 1.0
+    centres /= mags
+    areas *= 0.5
     return centres, areas
 
 
@@ -113,25 +128,38 @@ class FoamFaceChecks:
 BLOCK_FACES = 65536
 
 
-def _block_checks(points, cc, nodes, own, nei):
-    """Skewness and non-orthogonality of one block of faces of one shape."""
-    fc, sf = face_centres_areas(points, nodes)
+def _block_checks(points_t, cc_t, nodes, own, nei):
+    """Skewness and non-orthogonality of one block of faces of one shape.
+
+    ``points_t`` (3, n) and ``cc_t`` (3, k) are node and cell centres,
+    component-first; ``nodes`` (f, s), ``own`` and ``nei`` (f,) the faces.
+    """
+    corner = [vec3.gather(points_t, nodes[:, k]) for k in range(nodes.shape[1])]
+    fc, sf = _face_centres_areas_t(corner)
     internal = nei >= 0
-    cpf = fc - cc[own]
-    sf_mag = _norm(sf)
-    unit = sf / (sf_mag[:, None] + 1e-300)
-    d = np.where(internal[:, None], cc[np.maximum(nei, 0)] - cc[own], unit * _dot(unit, cpf)[:, None])
-    sf_d = _dot(sf, d)
-    sv = cpf - (_dot(sf, cpf) / (sf_d + 1e-300))[:, None] * d
-    sv_mag = _norm(sv)
-    sv_hat = sv / (sv_mag[:, None] + 1e-300)
-    d_mag = _norm(d)
+    cpf = fc - vec3.gather(cc_t, own)
+    sf_mag = vec3.norm(sf)
+    # Inside, d joins the two cell centres; on the boundary it is the owner's
+    # offset to the face along the face normal (OpenFOAM mirrors the owner).
+    d = vec3.gather(cc_t, np.where(internal, nei, own))
+    d -= vec3.gather(cc_t, own)
+    boundary = ~internal
+    if boundary.any():
+        unit = sf[:, boundary] / (sf_mag[boundary] + 1e-300)
+        d[:, boundary] = unit * vec3.dot(unit, cpf[:, boundary])
+    sf_d = vec3.dot(sf, d)
+    sv = cpf - (vec3.dot(sf, cpf) / (sf_d + 1e-300)) * d
+    sv_mag = vec3.norm(sv)
+    sv_hat = sv / (sv_mag + 1e-300)
+    d_mag = vec3.norm(d)
     # OpenFOAM normalises by 0.2 |d| inside and 0.4 |d| on the boundary.
     fd = np.where(internal, 0.2, 0.4) * d_mag + 1e-300
-    for k in range(nodes.shape[1]):
-        fd = np.maximum(fd, np.abs(_dot(sv_hat, points[nodes[:, k]] - fc)))
+    for point in corner:
+        np.maximum(fd, np.abs(vec3.dot(sv_hat, point - fc)), out=fd)
     cos = sf_d / (sf_mag * d_mag + 1e-300)
-    return sv_mag / fd, np.where(internal, np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))), 0.0)
+    non_orth = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    non_orth[boundary] = 0.0
+    return sv_mag / fd, non_orth
 
 
 def foam_face_checks(points: np.ndarray, wedges: np.ndarray, topology: FaceTopology | None = None,
@@ -158,19 +186,28 @@ def foam_face_checks(points: np.ndarray, wedges: np.ndarray, topology: FaceTopol
             keep = cells[own] | ((nei >= 0) & cells[np.maximum(nei, 0)])
             nodes, own, nei = nodes[keep], own[keep], nei[keep]
         groups.append((nodes, own, nei))
-    needed = np.unique(np.concatenate([np.concatenate([own, nei[nei >= 0]]) for _, own, nei in groups]))
-    # Centroids of the cells the faces touch, indexed by cell id.
-    cc = np.zeros((len(wedges), 3))
+    points_t = np.ascontiguousarray(points.T)
+    # Centroids of the cells the faces touch, indexed by cell id (component-first).
+    cc_t = np.zeros((3, len(wedges)))
+    if cells is None:
+        needed = None
+    else:
+        touched = np.zeros(len(wedges), dtype=bool)
+        for _, own, nei in groups:
+            touched[own] = True
+            touched[nei[nei >= 0]] = True
+        needed = np.flatnonzero(touched)
     with ThreadPoolExecutor(max_workers=2) as pool:
-        halves = np.array_split(needed, 2)
-        for rows, centres in zip(halves, pool.map(lambda r: wedge_centroids(points, wedges[r]), halves)):
-            cc[rows] = centres
+        rows = np.arange(len(wedges)) if needed is None else needed
+        halves = np.array_split(rows, 2)
+        for part, centres in zip(halves, pool.map(lambda r: _wedge_centroids_t(points_t, wedges[r]), halves)):
+            cc_t[:, part] = centres
         jobs = []
         for nodes, own, nei in groups:
             for start in range(0, len(nodes), BLOCK_FACES):
                 block = slice(start, start + BLOCK_FACES)
                 jobs.append((nodes[block], own[block], nei[block]))
-        results = list(pool.map(lambda job: _block_checks(points, cc, *job), jobs))
+        results = list(pool.map(lambda job: _block_checks(points_t, cc_t, *job), jobs))
     if not jobs:
         empty = np.zeros(0)
         return FoamFaceChecks(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), empty, empty)
@@ -188,20 +225,24 @@ def foam_aspect_ratio(points: np.ndarray, wedges: np.ndarray, topology: FaceTopo
     """
     topology = topology or face_topology(wedges)
     k = len(wedges)
-    summed = np.zeros((k, 3))
+    points_t = np.ascontiguousarray(points.T)
+    summed = np.zeros((3, k))
     for nodes, own, nei in ((topology.tri_nodes, topology.tri_owner, topology.tri_neighbour),
                             (topology.quad_nodes, topology.quad_owner, topology.quad_neighbour)):
-        _, sf = face_centres_areas(points, nodes)
-        magnitude = np.abs(sf)
+        magnitude = np.empty((3, len(nodes)))
+        for start in range(0, len(nodes), BLOCK_FACES):
+            block = slice(start, start + BLOCK_FACES)
+            corner = [vec3.gather(points_t, nodes[block, j]) for j in range(nodes.shape[1])]
+            np.abs(_face_centres_areas_t(corner)[1], out=magnitude[:, block])
         internal = nei >= 0
         for axis in range(3):
-            summed[:, axis] += np.bincount(own, weights=magnitude[:, axis], minlength=k)
-            summed[:, axis] += np.bincount(nei[internal], weights=magnitude[internal, axis], minlength=k)
+            summed[axis] += np.bincount(own, weights=magnitude[axis], minlength=k)
+            summed[axis] += np.bincount(nei[internal], weights=magnitude[axis, internal], minlength=k)
     from .volume import wedge_volumes
 
     volume = np.maximum(wedge_volumes(points, wedges), 1e-300)
-    cartesian = summed.max(axis=1) / (summed.min(axis=1) + 1e-300)
-    hydraulic = summed.sum(axis=1) / 6.0 / volume ** (2.0 / 3.0)
+    cartesian = summed.max(axis=0) / (summed.min(axis=0) + 1e-300)
+    hydraulic = summed.sum(axis=0) / 6.0 / volume ** (2.0 / 3.0)
     return np.maximum(cartesian, hydraulic)
 
 

@@ -20,7 +20,7 @@ from .extrude import column_face_topology, extrude_columns
 from .footprint import Footprint, refinement_levels, segment_k, triangle_components
 from .frame import Frame, frame_from_axis, identity_frame, oriented_toward, pca_frame
 from .levels import Graded, UniformCount, UniformSpacing, column_levels
-from .project import cast_z_rays, close_shell_seams, surface_orientation
+from .project import cast_z_rays_each, close_shell_seams, surface_orientation
 from .repair import RepairLimits, repair_columns
 from .resources import BYTES_PER_WEDGE, check_memory
 from .smooth import Smoothing, taubin_smooth_levels
@@ -244,8 +244,7 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
     stage("footprint", 0.1)
 
     query = footprint.query_grid()
-    hits1 = cast_z_rays(p1, s1.triangles, footprint.lattice, query)
-    hits2 = cast_z_rays(p2, s2.triangles, footprint.lattice, query)
+    hits1, hits2 = cast_z_rays_each([(p1, s1.triangles), (p2, s2.triangles)], footprint.lattice, query)
     stage("rays", 0.4)
 
     closed1, closed2 = s1.is_closed(), s2.is_closed()

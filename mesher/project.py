@@ -167,6 +167,31 @@ def cast_z_rays(points: np.ndarray, triangles: np.ndarray, lattice: Lattice, que
     return drop_close_pairs(hits, HIT_MERGE_MM, require=None)
 
 
+def cast_z_rays_each(surfaces, lattice: Lattice, query_grid: np.ndarray) -> list:
+    """:func:`cast_z_rays` for several surfaces, two at a time on two threads.
+
+    Parameters
+    ----------
+    surfaces : sequence of ((n, 3) float64, (m, 3) int64)
+        Points (local frame, mm) and triangles of each surface.
+    lattice, query_grid
+        As for :func:`cast_z_rays`.
+
+    Returns
+    -------
+    list of RayHits
+        One per surface, in order. The casts are numpy work that releases
+        the GIL, so two surfaces take little more than the larger one.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    surfaces = list(surfaces)
+    if len(surfaces) < 2:
+        return [cast_z_rays(points, triangles, lattice, query_grid) for points, triangles in surfaces]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return list(pool.map(lambda surface: cast_z_rays(surface[0], surface[1], lattice, query_grid), surfaces))
+
+
 def drop_close_pairs(hits: RayHits, max_gap_mm: float, require: int | None) -> RayHits:
     """Remove pairs of consecutive opposite-facing crossings closer than ``max_gap_mm``.
 

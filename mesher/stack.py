@@ -71,7 +71,7 @@ from .frame import Frame
 from .levels import Graded, UniformCount, UniformSpacing, column_levels
 from .stages import StageClock
 from .pipeline import dual_areas, keep_pieces, resolve_frame, surface_summary, triangle_slopes
-from .project import RayHits, cast_z_rays, close_shell_seams, surface_orientation
+from .project import RayHits, cast_z_rays, cast_z_rays_each, close_shell_seams, surface_orientation
 from .repair import RepairLimits, repair_columns
 from .resources import CFD_BYTES_PER_WEDGE, check_memory
 from .respirator import Walls, offset_walls, shell_walls
@@ -455,8 +455,7 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
     stage("footprint", 0.1)
 
     query = footprint.query_grid()
-    hits_h = cast_z_rays(ph, head.triangles, footprint.lattice, query)
-    hits_r = cast_z_rays(pr, respirator.triangles, footprint.lattice, query)
+    hits_h, hits_r = cast_z_rays_each([(ph, head.triangles), (pr, respirator.triangles)], footprint.lattice, query)
     closed_h, closed_r = head.is_closed(), respirator.is_closed()
     out_h = surface_orientation(ph, head.triangles) if closed_h else 1
     if closed_h:

@@ -334,6 +334,41 @@ def _triangles_from_cells(cells, where: str) -> tuple[np.ndarray, int]:
     return np.concatenate(parts).astype(np.int64), polygons
 
 
+def _checked_path(path) -> tuple[Path, str]:
+    """The path and its meshio format, or InputFileError naming what is wrong with it."""
+    path = Path(path)
+    where = str(path)
+    if not path.exists():
+        raise InputFileError(f"{where}: no such file")
+    if not path.is_file():
+        raise InputFileError(f"{where}: is not a file")
+    suffix = path.suffix.lower()
+    if suffix not in SURFACE_FORMATS:
+        raise InputFileError(
+            f"{where}: unknown surface format {suffix or '(no extension)'!r}; expected one of "
+            + ", ".join(sorted(SURFACE_FORMATS))
+        )
+    if path.stat().st_size == 0:
+        raise InputFileError(f"{where}: the file is empty; expected a {suffix[1:].upper()} surface")
+    if not os.access(path, os.R_OK):
+        raise InputFileError(f"{where}: permission denied")
+    return path, SURFACE_FORMATS[suffix]
+
+
+def _surface_from_meshio(mesh, path: Path, units: str, name: str | None) -> Surface:
+    where = str(path)
+    triangles, polygons = _triangles_from_cells(mesh.cells, where)
+    points = np.asarray(mesh.points, dtype=np.float64)
+    if points.ndim == 2 and points.shape[1] == 2:
+        points = np.column_stack([points, np.zeros(len(points))])
+    surface = surface_from_arrays(points, triangles, name=name or path.stem, source=where, units=units)
+    if polygons:
+        surface = dataclasses.replace(
+            surface, cleanup=dataclasses.replace(surface.cleanup, triangulated_polygons=polygons)
+        )
+    return surface
+
+
 def read_surface(path, units: str = "mm", name: str | None = None) -> Surface:
     """Read a surface file into a cleaned :class:`Surface` in mm.
 
@@ -355,28 +390,13 @@ def read_surface(path, units: str = "mm", name: str | None = None) -> Surface:
     """
     import meshio
 
-    path = Path(path)
-    where = str(path)
-    if not path.exists():
-        raise InputFileError(f"{where}: no such file")
-    if not path.is_file():
-        raise InputFileError(f"{where}: is not a file")
-    suffix = path.suffix.lower()
-    if suffix not in SURFACE_FORMATS:
-        raise InputFileError(
-            f"{where}: unknown surface format {suffix or '(no extension)'!r}; expected one of "
-            + ", ".join(sorted(SURFACE_FORMATS))
-        )
-    if path.stat().st_size == 0:
-        raise InputFileError(f"{where}: the file is empty; expected a {suffix[1:].upper()} surface")
-    if not os.access(path, os.R_OK):
-        raise InputFileError(f"{where}: permission denied")
+    path, file_format = _checked_path(path)
     said = io.StringIO()
     try:
         # meshio prints progress and warnings of its own; keep them off the CLI.
         with warnings.catch_warnings(), redirect_stdout(said), redirect_stderr(said):
             warnings.simplefilter("ignore")
-            mesh = meshio.read(path, file_format=SURFACE_FORMATS[suffix])
+            mesh = meshio.read(path, file_format=file_format)
     except (Exception, SystemExit) as exc:
         # meshio raises many types for malformed files, and for some (VTU, VTK,
         # PLY) prints its ReadError and calls sys.exit(1): what it printed is the detail.
@@ -385,18 +405,47 @@ def read_surface(path, units: str = "mm", name: str | None = None) -> Surface:
         if isinstance(exc, SystemExit):
             detail = printed[0] if printed else "meshio gave up on it"
         raise InputFileError(
-            f"{where}: cannot be read as {suffix[1:].upper()} ({detail[:200]})"
+            f"{path}: cannot be read as {path.suffix[1:].upper()} ({detail[:200]})"
         ) from None
-    triangles, polygons = _triangles_from_cells(mesh.cells, where)
-    points = np.asarray(mesh.points, dtype=np.float64)
-    if points.ndim == 2 and points.shape[1] == 2:
-        points = np.column_stack([points, np.zeros(len(points))])
-    surface = surface_from_arrays(points, triangles, name=name or path.stem, source=where, units=units)
-    if polygons:
-        surface = dataclasses.replace(
-            surface, cleanup=dataclasses.replace(surface.cleanup, triangulated_polygons=polygons)
-        )
-    return surface
+    return _surface_from_meshio(mesh, path, units, name)
+
+
+def read_surfaces(paths, units: str = "mm") -> list[Surface]:
+    """Read several surface files at once, on two threads; as :func:`read_surface` each.
+
+    meshio's readers and the cleanup are mostly numpy work that releases the
+    GIL. The redirection of meshio's printing is process-wide, so it wraps all
+    the reads at once; when any file fails, the files are read again one by
+    one, so the error is the one :func:`read_surface` gives for the first bad file.
+
+    Parameters
+    ----------
+    paths : sequence of str or Path
+    units : {"mm", "cm", "m"}
+
+    Returns
+    -------
+    list of Surface
+        In the order of ``paths``.
+    """
+    import meshio
+    from concurrent.futures import ThreadPoolExecutor
+
+    checked = [_checked_path(path) for path in paths]
+    if len(checked) < 2:
+        return [read_surface(path, units) for path, _ in checked]
+
+    def read(item):
+        path, file_format = item
+        return _surface_from_meshio(meshio.read(path, file_format=file_format), path, units, None)
+
+    try:
+        with warnings.catch_warnings(), redirect_stdout(io.StringIO()), redirect_stderr(io.StringIO()):
+            warnings.simplefilter("ignore")
+            with ThreadPoolExecutor(max_workers=2) as pool:
+                return list(pool.map(read, checked))
+    except (Exception, SystemExit):
+        return [read_surface(path, units) for path, _ in checked]
 
 
 def write_surface(surface: Surface, path) -> None:

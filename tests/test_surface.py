@@ -16,6 +16,7 @@ from mesher.surface import (
     Surface,
     edge_use_counts,
     read_surface,
+    read_surfaces,
     surface_from_arrays,
     write_surface,
 )
@@ -142,6 +143,32 @@ def test_write_then_read_round_trip(tmp_path):
         assert (back.n_points, back.n_triangles) == (8, 12), suffix
         assert back.is_closed()
         assert back.area_mm2() == pytest.approx(box.area_mm2(), rel=1e-6)
+
+
+def test_read_surfaces_equals_reading_one_by_one(tmp_path):
+    box = closed_box_surface(hi=(40.0, 50.0, 60.0))
+    plane = plane_surface()
+    write_surface(box, tmp_path / "box.stl")
+    write_surface(plane, tmp_path / "plane.obj")
+    both = read_surfaces([tmp_path / "box.stl", tmp_path / "plane.obj"], units="cm")
+    for got, path in zip(both, ["box.stl", "plane.obj"]):
+        alone = read_surface(tmp_path / path, units="cm")
+        np.testing.assert_array_equal(got.points, alone.points)
+        np.testing.assert_array_equal(got.triangles, alone.triangles)
+        assert (got.name, got.source, got.cleanup) == (alone.name, alone.source, alone.cleanup)
+
+
+def test_read_surfaces_gives_the_single_file_error(tmp_path):
+    write_surface(closed_box_surface(), tmp_path / "box.stl")
+    (tmp_path / "bad.ply").write_text("ply\nformat nonsense\n")
+    with pytest.raises(InputFileError) as alone:
+        read_surface(tmp_path / "bad.ply")
+    with pytest.raises(InputFileError) as both:
+        read_surfaces([tmp_path / "box.stl", tmp_path / "bad.ply"])
+    assert str(both.value) == str(alone.value)
+    assert "bad.ply" in str(both.value)
+    with pytest.raises(InputFileError, match="no such file"):
+        read_surfaces([tmp_path / "box.stl", tmp_path / "missing.stl"])
 
 
 def test_write_surface_writes_binary_stl(tmp_path):

@@ -85,14 +85,14 @@ def run(args) -> int:
     import time
 
     from ..stack import mesh_cfd
-    from ..surface import read_surface
+    from ..surface import read_surfaces
 
     settings = settings_from_args(args)
     check_output_target(args)
     start = time.perf_counter()
-    head = read_surface(args.head, units=args.units)
-    respirator = read_surface(args.respirator, units=args.units)
-    exterior = read_surface(args.exterior, units=args.units) if args.exterior else None
+    paths = [args.head, args.respirator] + ([args.exterior] if args.exterior else [])
+    head, respirator, *rest = read_surfaces(paths, units=args.units)
+    exterior = rest[0] if rest else None
     load_s = time.perf_counter() - start
     result = mesh_cfd(head, respirator, settings, exterior=exterior)
     report = {**result.report, "seconds": {"load": round(load_s, 6), **result.report["seconds"]}}

@@ -95,13 +95,12 @@ def run(args) -> int:
     import time
 
     from ..pipeline import mesh_two_surfaces
-    from ..surface import read_surface
+    from ..surface import read_surfaces
 
     settings = settings_from_args(args)
     check_output_target(args)
     start = time.perf_counter()
-    s1 = read_surface(args.surface1, units=args.units)
-    s2 = read_surface(args.surface2, units=args.units)
+    s1, s2 = read_surfaces([args.surface1, args.surface2], units=args.units)
     load_s = time.perf_counter() - start
     result = mesh_two_surfaces(s1, s2, settings)
     report = {**result.report, "seconds": {"load": round(load_s, 6), **result.report["seconds"]}}

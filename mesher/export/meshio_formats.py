@@ -1,4 +1,4 @@
-"""Formats written through meshio: Gmsh 2.2 and VTU.
+"""Gmsh 2.2 (written through meshio) and VTU (raw appended binary, :mod:`.vtu_raw`).
 
 Gmsh files carry one physical volume per zone and one physical surface per face
 set, so ``gmshToFoam`` turns the face sets into named patches. (Gmsh 4.1 has
@@ -49,6 +49,10 @@ import numpy as np
 from ..volume import VolumeMesh
 from . import register_format
 from .gmsh41 import gmsh_physical_tags
+from .vtu_raw import write_vtu_raw
+
+#: VTK's cell type of the linear wedge.
+VTK_WEDGE = 13
 
 
 def _quiet_write(path, mesh, **kwargs):
@@ -96,8 +100,8 @@ def write_gmsh22(mesh: VolumeMesh, path: Path) -> None:
     _quiet_write(path, gmsh_mesh(mesh), file_format="gmsh22", binary=False)
 
 
-#: meshio applies this permutation to wedges when writing VTU (and undoes it on
-#: reading): it maps Gmsh order to the old VTK order. It is its own inverse.
+#: The old VTK wedge order (meshio applies it when writing VTU and undoes it
+#: on reading): a permutation of Gmsh order that is its own inverse.
 OLD_VTK_WEDGE_ORDER = (0, 2, 1, 3, 5, 4)
 
 
@@ -127,14 +131,8 @@ def vtu_cell_data(mesh: VolumeMesh, quality=None) -> dict:
 
 
 def _write_vtu(mesh: VolumeMesh, path: Path, file_order: tuple) -> None:
-    import meshio
-
-    # meshio permutes wedges by OLD_VTK_WEDGE_ORDER on the way out; hand it the
-    # inverse of what should land in the file.
-    wedges = np.asarray(mesh.wedges)[:, [file_order[i] for i in OLD_VTK_WEDGE_ORDER]]
-    data = vtu_cell_data(mesh)
-    out = meshio.Mesh(np.asarray(mesh.points), [("wedge", wedges)], cell_data={k: [v] for k, v in data.items()})
-    _quiet_write(path, out, file_format="vtu", binary=True, compression=None)
+    wedges = np.asarray(mesh.wedges)[:, list(file_order)]
+    write_vtu_raw(path, np.asarray(mesh.points), wedges, VTK_WEDGE, vtu_cell_data(mesh))
 
 
 def write_vtu(mesh: VolumeMesh, path: Path) -> None:

@@ -1,0 +1,100 @@
+"""VTK XML unstructured grid (``.vtu``) with raw appended binary data.
+
+meshio's VTU writer base64-encodes every array inside the XML, which took
+a third of the export of a 277,000-wedge mesh; raw appended data is what VTK's
+own writer produces by default and is written straight from memory. VTK,
+ParaView and meshio read it.
+
+Layout (VTK file format, "XML file formats", version 1.0 with UInt64 headers):
+each ``DataArray`` has ``format="appended"`` and an ``offset`` into the
+``AppendedData`` block, which starts with ``_`` and holds, per array, its
+byte count as a UInt64 followed by its bytes, little-endian.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+#: VTK type names of the numpy dtypes written.
+_VTK_TYPES = {
+    np.dtype("<f8"): "Float64", np.dtype("<f4"): "Float32",
+    np.dtype("<i8"): "Int64", np.dtype("<i4"): "Int32", np.dtype("<u1"): "UInt8",
+}
+
+
+def _index_dtype(largest: int) -> np.dtype:
+    """Int32 when every index fits (half the bytes), else Int64."""
+    return np.dtype("<i4") if largest < 2 ** 31 else np.dtype("<i8")
+
+
+def _little_endian(array: np.ndarray) -> np.ndarray:
+    array = np.asarray(array)
+    if array.dtype == np.bool_:
+        array = array.astype(np.uint8)
+    elif array.dtype.kind in "iu" and array.dtype not in _VTK_TYPES:
+        array = array.astype(np.int64)
+    elif array.dtype.kind == "f" and array.dtype not in _VTK_TYPES:
+        array = array.astype(np.float64)
+    return np.ascontiguousarray(array.astype(array.dtype.newbyteorder("<"), copy=False))
+
+
+def write_vtu_raw(path: Path, points: np.ndarray, cells: np.ndarray, cell_type: int, cell_data: dict) -> None:
+    """Write one block of same-type cells with cell data.
+
+    Parameters
+    ----------
+    path : Path
+        The file to write (the caller makes the write atomic).
+    points : (n, 3) float64
+        Node coordinates (mm).
+    cells : (k, m) int
+        Node indices of each cell, in the file's node order.
+    cell_type : int
+        VTK cell type (13 for ``VTK_WEDGE``).
+    cell_data : dict of str to (k,) array
+        One value per cell; bool, integer or float.
+    """
+    n, (k, m) = len(points), cells.shape
+    index = _index_dtype(max(n, k * m))
+    arrays = [("Points", np.ascontiguousarray(points, dtype="<f8"), 3)]
+    cell_arrays = [
+        ("connectivity", np.ascontiguousarray(cells, dtype=index), 1),
+        ("offsets", np.arange(m, k * m + 1, m, dtype=index), 1),
+        ("types", np.full(k, cell_type, dtype="<u1"), 1),
+    ]
+    data_arrays = [(name, _little_endian(values), 1) for name, values in cell_data.items()]
+    for name, array, _ in data_arrays:
+        if array.shape != (k,):
+            raise ValueError(f"cell data {name!r} has shape {array.shape}; expected ({k},), one value per cell")
+    offset = 0
+    tags = []
+    for name, array, components in arrays + cell_arrays + data_arrays:
+        # Scalars leave NumberOfComponents out: meshio reads an explicit 1 as (k, 1).
+        count = f' NumberOfComponents="{components}"' if components > 1 else ""
+        tags.append(f'<DataArray type="{_VTK_TYPES[array.dtype]}" Name={quoteattr(name)}{count} '
+                    f'format="appended" offset="{offset}"/>')
+        offset += 8 + array.nbytes
+    n_point_tags, n_cell_tags = len(arrays), len(cell_arrays)
+    header = "\n".join([
+        '<?xml version="1.0"?>',
+        '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">',
+        "<!--written by pentamesh-->",
+        "<UnstructuredGrid>",
+        f'<Piece NumberOfPoints="{n}" NumberOfCells="{k}">',
+        "<Points>", *tags[:n_point_tags], "</Points>",
+        "<Cells>", *tags[n_point_tags:n_point_tags + n_cell_tags], "</Cells>",
+        "<CellData>", *tags[n_point_tags + n_cell_tags:], "</CellData>",
+        "</Piece>",
+        "</UnstructuredGrid>",
+        '<AppendedData encoding="raw">',
+        "_",
+    ])
+    with open(path, "wb") as out:
+        out.write(header.encode("ascii"))
+        for _, array, _ in arrays + cell_arrays + data_arrays:
+            out.write(np.uint64(array.nbytes).tobytes())
+            out.write(memoryview(array).cast("B"))
+        out.write(b"\n</AppendedData>\n</VTKFile>\n")
