@@ -111,39 +111,50 @@ def column_face_topology(wedges: np.ndarray, triangles: np.ndarray, n_layers: in
     -------
     FaceTopology
     """
-    from .edges import edge_incidence
+    from .edges import triangle_edge_keys
     from .topology import FaceTopology
-    from .volume import WEDGE_FACES
 
     n = n_layers
     t = len(triangles)
-    cell = (np.arange(t, dtype=np.int64)[:, None] * n + np.arange(n)[None, :])  # (t, n)
-    # Triangles: the bottom of every layer, owned by the cell below it.
-    tri_owner = np.concatenate([cell[:, 0], cell[:, :].ravel()])
-    tri_face = np.concatenate([np.zeros(t, dtype=np.int64), np.ones(t * n, dtype=np.int64)])
-    above = np.full((t, n), -1, dtype=np.int64)
-    above[:, :-1] = cell[:, 1:]
-    tri_neighbour = np.concatenate([np.full(t, -1, dtype=np.int64), above.ravel()])
-    tri_nodes = np.concatenate([wedges[cell[:, 0]][:, list(WEDGE_FACES[0])], wedges[cell.ravel()][:, list(WEDGE_FACES[1])]])
+    k = t * n
+    layers = np.arange(n, dtype=np.int64)
+    # Triangles: the bottom of every column (outward: down), then the top of
+    # every cell, owned by that cell; the cell above is its neighbour.
+    tri_nodes = np.empty((t + k, 3), dtype=np.int64)
+    tri_nodes[:t] = wedges[::n][:, [0, 2, 1]]
+    tri_nodes[t:] = wedges[:, 3:6]
+    tri_owner = np.concatenate([np.arange(0, k, n, dtype=np.int64), np.arange(k, dtype=np.int64)])
+    tri_face = np.ones(t + k, dtype=np.int64)
+    tri_face[:t] = 0
+    tri_neighbour = np.empty(t + k, dtype=np.int64)
+    tri_neighbour[:t] = -1
+    tri_neighbour[t:] = np.arange(1, k + 1)
+    tri_neighbour[t + n - 1::n] = -1
 
-    keys, inverse, counts = edge_incidence(triangles, int(triangles.max()) + 1)
-    flat = inverse.ravel()
+    # Side quads: one per base edge and layer. Sorting the edge keys once
+    # pairs the two triangles of every inner edge (the first in triangle
+    # order owns it, as np.unique would order them).
+    flat = triangle_edge_keys(np.asarray(triangles, dtype=np.int64), int(triangles.max()) + 1).ravel()
     order = np.argsort(flat, kind="stable")
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    sorted_keys = flat[order]
+    new_edge = np.ones(len(order), dtype=bool)
+    new_edge[1:] = sorted_keys[1:] != sorted_keys[:-1]
+    starts = np.flatnonzero(new_edge)
+    counts = np.diff(np.append(starts, len(order)))
     first = order[starts]  # (triangle * 3 + local edge) owning each edge
     second = np.where(counts >= 2, order[np.minimum(starts + 1, len(order) - 1)], -1)
     own_tri, own_edge = first // 3, first % 3
-    nei_tri = np.where(second >= 0, second // 3, -1)
-    layers = np.arange(n, dtype=np.int64)
     quad_owner = (own_tri[:, None] * n + layers).ravel()
-    quad_neighbour = np.where(nei_tri[:, None] >= 0, nei_tri[:, None] * n + layers, -1).ravel()
+    quad_neighbour = np.where(second[:, None] >= 0, (second // 3)[:, None] * n + layers, -1).ravel()
     quad_face = np.repeat(EDGE_TO_FACE[own_edge], n)
     # Side quad of edge (a -> b) of the owner, layer k: (a_k, b_k, b_k+1, a_k+1),
     # which is the owner's local face 2, 3 or 4 in mesher.volume's order.
     a = triangles[own_tri, own_edge] * (n + 1)
     b = triangles[own_tri, (own_edge + 1) % 3] * (n + 1)
-    bottom_a = (a[:, None] + layers).ravel()
-    bottom_b = (b[:, None] + layers).ravel()
-    quad_nodes = np.column_stack([bottom_a, bottom_b, bottom_b + 1, bottom_a + 1])
+    quad_nodes = np.empty((len(first) * n, 4), dtype=np.int64)
+    quad_nodes[:, 0] = (a[:, None] + layers).ravel()
+    quad_nodes[:, 1] = (b[:, None] + layers).ravel()
+    np.add(quad_nodes[:, 1], 1, out=quad_nodes[:, 2])
+    np.add(quad_nodes[:, 0], 1, out=quad_nodes[:, 3])
     return FaceTopology(tri_nodes, tri_owner, tri_neighbour, tri_face, quad_nodes, quad_owner, quad_neighbour, quad_face,
                         overused=int((counts > 2).sum()))
