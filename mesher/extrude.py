@@ -91,6 +91,25 @@ def extrude_columns(xy: np.ndarray, triangles: np.ndarray, levels: np.ndarray,
     return ExtrudedMesh(points, wedges, cell_layer, cell_column, face_sets)
 
 
+def column_wedge_volumes(xy: np.ndarray, triangles: np.ndarray, levels: np.ndarray) -> np.ndarray:
+    """(t * n,) float64: exact volumes of the wedges of :func:`extrude_columns` (mm^3).
+
+    A wedge with vertical side edges holds its base area times the mean of
+    its three edge heights, whatever the tilt of its top and bottom.
+
+    Parameters
+    ----------
+    xy : (p, 2) float64
+    triangles : (t, 3) int64
+    levels : (p, n + 1) float64
+    """
+    p = xy[triangles]
+    area = 0.5 * ((p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0]))
+    heights = np.diff(levels, axis=1)  # (p, n)
+    mean_height = (heights[triangles[:, 0]] + heights[triangles[:, 1]] + heights[triangles[:, 2]]) / 3.0
+    return (area[:, None] * mean_height).ravel()
+
+
 def column_face_topology(wedges: np.ndarray, triangles: np.ndarray, n_layers: int):
     """The face topology of an extruded mesh, straight from its structure.
 

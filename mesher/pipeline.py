@@ -16,7 +16,7 @@ import numpy as np
 from . import __version__
 from .columns import STATUS_NAMES, VALID, Columns, facing_sheets, select_columns
 from .errors import MesherError, NoVolumeError, ParameterError
-from .extrude import column_face_topology, extrude_columns
+from .extrude import column_face_topology, column_wedge_volumes, extrude_columns
 from .footprint import Footprint, refinement_levels, segment_k, triangle_components
 from .frame import Frame, frame_from_axis, identity_frame, oriented_toward, pca_frame
 from .levels import Graded, UniformCount, UniformSpacing, column_levels
@@ -313,8 +313,8 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
         face_set_kinds={name1: "wall", name2: "wall", "lateral": "patch"},
     )
     # The structured topology is the mesh's topology (faces in another order).
-    mesh.__dict__["topology"] = built.topology
-    mesh.__dict__["_volumes"] = volumes = _column_wedge_volumes(footprint.xy[used_nodes], built.local_triangles, levels)
+    volumes = column_wedge_volumes(footprint.xy[used_nodes], built.local_triangles, levels)
+    mesh.seed(topology=built.topology, volumes=volumes)
     if volumes.min() <= 0:
         raise MesherError(f"internal error: {int((volumes <= 0).sum())} wedges with non-positive volume; please report")
     foam_summary = repaired.foam_summary()
@@ -414,21 +414,6 @@ class _Built:
     cell_column: np.ndarray
     face_sets: dict
     topology: object
-
-
-def _column_wedge_volumes(xy: np.ndarray, triangles: np.ndarray, levels: np.ndarray) -> np.ndarray:
-    """(t * n,) float64: exact wedge volumes of an extruded mesh (mm^3).
-
-    A wedge with vertical side edges holds its base area times the mean of
-    its three edge heights, whatever the tilt of its top and bottom.
-    """
-    p = xy[triangles]
-    area = 0.5 * ((p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0]))
-    heights = np.diff(levels, axis=1)  # (c, n)
-    mean_height = (heights[triangles[:, 0]] + heights[triangles[:, 1]] + heights[triangles[:, 2]]) / 3.0
-    volumes = (area[:, None] * mean_height).ravel()
-    volumes.setflags(write=False)
-    return volumes
 
 
 def _build_columns(footprint, columns, active, rule, smoothing, settings, previous: _Built | None = None) -> _Built:

@@ -65,7 +65,7 @@ import numpy as np
 from . import __version__
 from .edges import edge_incidence, split_keys
 from .errors import MesherError, NoVolumeError, ParameterError
-from .extrude import EDGE_TO_FACE, column_face_topology, extrude_columns
+from .extrude import EDGE_TO_FACE, column_face_topology, column_wedge_volumes, extrude_columns
 from .footprint import Footprint, refinement_levels, segment_k, triangle_components
 from .frame import Frame
 from .levels import Graded, UniformCount, UniformSpacing, column_levels
@@ -530,7 +530,8 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
         face_sets=face_sets,
         face_set_kinds={k: kinds[k] for k in face_sets},
     )
-    volumes = mesh.cell_volumes()
+    volumes = column_wedge_volumes(footprint.xy[built.columns], built.local_tri, built.levels)
+    mesh.seed(topology=built.topology, volumes=volumes)
     if volumes.min() <= 0:
         raise MesherError(f"internal error: {int((volumes <= 0).sum())} wedges with non-positive volume; please report")
     stage("assemble", 1.0)

@@ -108,6 +108,31 @@ class VolumeMesh:
         tris, quads = self.face_nodes(name)
         return np.unique(np.concatenate([tris.ravel(), quads.ravel()]))
 
+    def seed(self, topology=None, volumes: np.ndarray | None = None) -> "VolumeMesh":
+        """Hand the mesh what its builder already knows, so it is not computed again.
+
+        Parameters
+        ----------
+        topology : FaceTopology, optional
+            The mesh's faces (e.g. from :func:`mesher.extrude.column_face_topology`).
+        volumes : (k,) float64, optional
+            Exact wedge volumes (mm^3).
+
+        Returns
+        -------
+        VolumeMesh
+            This mesh.
+        """
+        if topology is not None:
+            self.__dict__["topology"] = topology
+        if volumes is not None:
+            volumes = np.asarray(volumes, dtype=np.float64)
+            if volumes.shape != (self.n_cells,):
+                raise ValueError(f"volumes of shape {volumes.shape}; expected ({self.n_cells},)")
+            volumes.setflags(write=False)
+            self.__dict__["_volumes"] = volumes
+        return self
+
     def cell_volumes(self) -> np.ndarray:
         """(k,) float64: exact volume of each wedge (mm^3), computed once."""
         return self._volumes

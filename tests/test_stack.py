@@ -292,3 +292,27 @@ def test_cfd_command_bad_refine_and_preset(tmp_path, shared_data, capsys):
     settings = settings_from_args(args)
     assert settings.size_xy == (232.0, 251.0) and settings.grid_mm == 4.0 and settings.refine_mm == 2.0
     assert settings.domain_depth_mm == 160.0 and settings.outside_layers.n == 26
+
+
+def test_seeded_volumes_and_topology_equal_the_generic_ones():
+    """The stack hands its mesh the structured topology and column volumes; they must be exact."""
+    from mesher.volume import wedge_volumes
+
+    head, slab = head_and_slab()
+    mesh = mesh_cfd(head, slab, flat_settings()).mesh
+    np.testing.assert_allclose(mesh.cell_volumes(), wedge_volumes(mesh.points, mesh.wedges), rtol=1e-12, atol=1e-12)
+    generic, seeded = face_topology(mesh.wedges), mesh.topology
+    assert seeded.overused == 0 and seeded.n_faces == generic.n_faces
+    centroids = mesh.points[mesh.wedges].mean(axis=1)
+    for shape in ("tri", "quad"):
+        faces = {}
+        for topo in (generic, seeded):
+            nodes, owner = getattr(topo, f"{shape}_nodes"), getattr(topo, f"{shape}_owner")
+            neighbour = getattr(topo, f"{shape}_neighbour")
+            faces[id(topo)] = sorted((tuple(k), min(o, n) if n >= 0 else -1, max(o, n))
+                                     for k, o, n in zip(np.sort(nodes, axis=1), owner, neighbour))
+            # Nodes run outward from the owner: the face normal points away from its centroid.
+            p = mesh.points[nodes]
+            normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+            assert np.all(np.einsum("ij,ij->i", normal, p.mean(axis=1) - centroids[owner]) > 0)
+        assert faces[id(generic)] == faces[id(seeded)]
