@@ -12,7 +12,9 @@ cells do not move, so
 * their Fluent metrics (which depend on the cell alone) stay as they were and
   are judged once, in the first round;
 * only the faces of the cells next to what was cut out can change (they may
-  have become boundary faces), and only those are checked again.
+  have become boundary faces), and only those are checked again, on a build
+  of just those cells and one ring of neighbours around them; the whole mesh
+  is built again once, after the last round.
 
 Cells that are regular by construction (gentle level slopes, heights neither
 thin nor tall against the cell's width, see :func:`regular_cells`) skip the
@@ -78,7 +80,7 @@ class RepairResult:
     n_pieces : int or None
         What ``prune`` last returned (None without repairs).
     rounds : int
-        Rebuilds after the first build.
+        Rounds of leaving out and judging again after the first judgement.
     worst : dict of str to (t,) float64
         Worst figure of each judged metric over the cells (or faces) of each
         base triangle: ``foam_skewness``, ``foam_non_orthogonality_deg`` and
@@ -142,21 +144,26 @@ def regular_cells(points: np.ndarray, wedges: np.ndarray) -> np.ndarray:
     ok = np.ones(len(wedges), dtype=bool)
     if len(wedges) == 0:
         return ok
-    z = points[:, 2]
+    columns = np.ascontiguousarray(wedges.T)  # (6, k): one contiguous row per node slot
+    z = np.take(np.ascontiguousarray(points[:, 2]), columns)  # (6, k)
+    bottom = columns[:3]
+    x = np.take(np.ascontiguousarray(points[:, 0]), bottom)
+    y = np.take(np.ascontiguousarray(points[:, 1]), bottom)
     length2 = []
     for a, b in ((0, 1), (1, 2), (2, 0)):
-        d = points[wedges[:, a], :2] - points[wedges[:, b], :2]
-        length2.append(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
-    size2 = np.maximum.reduce(length2)
-    heights = [z[wedges[:, k + 3]] - z[wedges[:, k]] for k in range(3)]
-    low, high = np.minimum.reduce(heights), np.maximum.reduce(heights)
+        dx, dy = x[a] - x[b], y[a] - y[b]
+        length2.append(dx * dx + dy * dy)
+    size2 = np.maximum(np.maximum(length2[0], length2[1]), length2[2])
+    heights = z[3:] - z[:3]  # (3, k)
+    low, high = heights.min(axis=0), heights.max(axis=0)
     ok &= low * low >= REGULAR_MIN_HEIGHT_CELLS ** 2 * size2
     ok &= high * high <= REGULAR_MAX_HEIGHT_CELLS ** 2 * size2
     slope2 = REGULAR_MAX_SLOPE ** 2
     for (a, b), l2 in zip(((0, 1), (1, 2), (2, 0)), length2):
+        limit = slope2 * l2
         for shift in (0, 3):
-            dz = z[wedges[:, a + shift]] - z[wedges[:, b + shift]]
-            ok &= dz * dz <= slope2 * l2
+            dz = z[a + shift] - z[b + shift]
+            ok &= dz * dz <= limit
     return ok
 
 
@@ -196,14 +203,16 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
         (n, 3), ``wedges`` (k, 6), ``topology`` (FaceTopology) and
         ``cell_column`` (k,) (the index of each cell's base triangle among
         ``np.flatnonzero(active)``). ``previous`` is None the first time,
-        then the last build, over a superset of ``active``, whose column
-        heights the new build must keep.
+        then the first build, over a superset of ``active``, whose column
+        heights the new build must keep. Later builds are of small regions
+        around each cut, and of the whole mesh once at the end.
     limits : RepairLimits
     prune : callable, optional
         ``prune(active) -> (active, dropped, n_pieces)``, applied after each
         repair (e.g. to drop pieces cut off by it).
     max_rounds : int
-        Rebuilds at most; cells still failing after them stay.
+        Rounds of leaving out and judging again at most; cells still failing
+        after them stay.
     enabled : bool
         False: build and judge once, leave nothing out.
 
@@ -223,48 +232,61 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     n_pieces = None
     fluent = limits.fluent()
     worst = {name: np.zeros(len(tri)) for name in ("foam_skewness", "foam_non_orthogonality_deg", *fluent)}
-    built, recheck, judged = None, None, 0
-    for attempt in range(max_rounds + 1):
-        built = build(active, built)
-        rows = np.flatnonzero(active)
-        points, wedges = built.local_points, built.wedges
-        if recheck is None:
-            bad = np.zeros(len(wedges), dtype=bool)
-            cells = None
-            if fluent:
-                cells = ~regular_cells(points, wedges)
-                judged = int(cells.sum())
-                suspects = np.flatnonzero(cells)
-                metrics = _fluent_metrics(points, wedges[suspects], fluent)
-                cell_tri = rows[built.cell_column[suspects]]
-                for name, limit in fluent.items():
-                    np.maximum.at(worst[name], cell_tri, metrics[name])
-                    bad[suspects[metrics[name] > limit]] = True
-        else:
-            # Kept cells have not moved: only faces around the cut can differ.
-            cells = recheck[rows][built.cell_column]
-            bad = np.zeros(len(wedges), dtype=bool)
-            worst["foam_skewness"][recheck] = 0.0
-            worst["foam_non_orthogonality_deg"][recheck] = 0.0
-        # OpenFOAM's face checks see every face in the first round: a face
-        # between two regular cells can still be skewed (seen on the NIOSH pair).
-        checks = foam_face_checks(points, wedges, built.topology, None if attempt == 0 else cells)
+
+    def judge_faces(built, rows, cells):
+        """Record the worst face figures per base triangle; return the cells next to a rejected face."""
+        checks = foam_face_checks(built.local_points, built.wedges, built.topology, cells)
         for side in (checks.owner, checks.neighbour):
             inner = side >= 0
             side_tri = rows[built.cell_column[side[inner]]]
             np.maximum.at(worst["foam_skewness"], side_tri, checks.skewness[inner])
             np.maximum.at(worst["foam_non_orthogonality_deg"], side_tri, checks.non_orthogonality_deg[inner])
-        bad[checks.bad_cells(limits.foam_skewness, limits.foam_non_orthogonality_deg)] = True
-        if not enabled or not bad.any() or attempt == max_rounds:
-            break
-        bad_tri = rows[np.unique(built.cell_column[bad])]
+        return checks.bad_cells(limits.foam_skewness, limits.foam_non_orthogonality_deg)
+
+    # Round 0: the whole mesh. Fluent's metrics depend on the cell alone and
+    # the cells that stay never move, so they are judged here only.
+    first = build(active, None)
+    rows = np.flatnonzero(active)
+    bad = np.zeros(len(first.wedges), dtype=bool)
+    judged = 0
+    if fluent:
+        suspects = np.flatnonzero(~regular_cells(first.local_points, first.wedges))
+        judged = len(suspects)
+        metrics = _fluent_metrics(first.local_points, first.wedges[suspects], fluent)
+        cell_tri = rows[first.cell_column[suspects]]
+        for name, limit in fluent.items():
+            np.maximum.at(worst[name], cell_tri, metrics[name])
+            bad[suspects[metrics[name] > limit]] = True
+    # OpenFOAM's face checks see every face in the first round: a face
+    # between two regular cells can still be skewed (seen on the NIOSH pair).
+    bad[judge_faces(first, rows, None)] = True
+    bad_tri = rows[np.unique(first.cell_column[bad])]
+
+    # Later rounds: leave out the rejected triangles, then judge again only the
+    # faces that can have changed, those of the cells next to the cut, on a
+    # small build of them and one ring around (so each of their faces has
+    # both its cells); the whole mesh is built once more at the end.
+    attempt = 0
+    while enabled and len(bad_tri) and attempt < max_rounds:
+        attempt += 1
         rejected[bad_tri] = True
         before = active.copy()
         active[bad_tri] = False
         if prune is not None:
             active, more, n_pieces = prune(active)
             dropped = np.union1d(dropped, more)
-        recheck = _with_neighbours(tri, active, np.flatnonzero(before & ~active))
         if not active.any():
             raise NoVolumeError("no volume left after leaving out the cells that the quality checks reject")
+        recheck = _with_neighbours(tri, active, np.flatnonzero(before & ~active))
+        if not recheck.any():
+            break
+        worst["foam_skewness"][recheck] = 0.0
+        worst["foam_non_orthogonality_deg"][recheck] = 0.0
+        region = _with_neighbours(tri, active, np.flatnonzero(recheck))
+        local = build(region, first)
+        local_rows = np.flatnonzero(region)
+        cells = recheck[local_rows][local.cell_column]
+        bad_cells = judge_faces(local, local_rows, cells)
+        bad_tri = local_rows[np.unique(local.cell_column[bad_cells])]
+    built = first if attempt == 0 else build(active, first)
     return RepairResult(built, active, rejected, dropped, n_pieces, attempt, worst, judged)
