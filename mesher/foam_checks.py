@@ -162,6 +162,46 @@ def _block_checks(points_t, cc_t, nodes, own, nei):
     return sv_mag / fd, non_orth
 
 
+def _run_face_blocks(points, wedges, topology: FaceTopology, cells, consume) -> None:
+    """Compute the face checks block by block on two threads; ``consume(own, nei, skew, non_orth)`` each block in order."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    groups = []
+    for nodes, own, nei in ((topology.tri_nodes, topology.tri_owner, topology.tri_neighbour),
+                            (topology.quad_nodes, topology.quad_owner, topology.quad_neighbour)):
+        if cells is not None:
+            keep = cells[own] | ((nei >= 0) & cells[np.maximum(nei, 0)])
+            nodes, own, nei = nodes[keep], own[keep], nei[keep]
+        groups.append((nodes, own, nei))
+    points_t = np.ascontiguousarray(points.T)
+    # Centroids of the cells the faces touch, indexed by cell id (component-first).
+    cc_t = np.zeros((3, len(wedges)))
+    if cells is None:
+        needed = np.arange(len(wedges))
+    else:
+        touched = np.zeros(len(wedges), dtype=bool)
+        for _, own, nei in groups:
+            touched[own] = True
+            touched[nei[nei >= 0]] = True
+        needed = np.flatnonzero(touched)
+    jobs = [(nodes[start:start + BLOCK_FACES], own[start:start + BLOCK_FACES], nei[start:start + BLOCK_FACES])
+            for nodes, own, nei in groups for start in range(0, len(nodes), BLOCK_FACES)]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        for start, centres in zip(range(0, len(needed), BLOCK_FACES),
+                                  pool.map(lambda s: _wedge_centroids_t(points_t, wedges[needed[s:s + BLOCK_FACES]]),
+                                           range(0, len(needed), BLOCK_FACES))):
+            cc_t[:, needed[start:start + BLOCK_FACES]] = centres
+        # Two blocks in flight at most: results are consumed as they come.
+        pending = []
+        for job in jobs:
+            pending.append((job, pool.submit(_block_checks, points_t, cc_t, *job)))
+            if len(pending) > 2:
+                done, future = pending.pop(0)
+                consume(done[1], done[2], *future.result())
+        for done, future in pending:
+            consume(done[1], done[2], *future.result())
+
+
 def foam_face_checks(points: np.ndarray, wedges: np.ndarray, topology: FaceTopology | None = None,
                      cells: np.ndarray | None = None) -> FoamFaceChecks:
     """OpenFOAM's skewness and non-orthogonality of every face.
@@ -176,44 +216,57 @@ def foam_face_checks(points: np.ndarray, wedges: np.ndarray, topology: FaceTopol
         Check only the faces of these cells (both sides of each face are
         still used); by default every face.
     """
-    from concurrent.futures import ThreadPoolExecutor
-
-    topology = topology or face_topology(wedges)
-    groups = []
-    for nodes, own, nei in ((topology.tri_nodes, topology.tri_owner, topology.tri_neighbour),
-                            (topology.quad_nodes, topology.quad_owner, topology.quad_neighbour)):
-        if cells is not None:
-            keep = cells[own] | ((nei >= 0) & cells[np.maximum(nei, 0)])
-            nodes, own, nei = nodes[keep], own[keep], nei[keep]
-        groups.append((nodes, own, nei))
-    points_t = np.ascontiguousarray(points.T)
-    # Centroids of the cells the faces touch, indexed by cell id (component-first).
-    cc_t = np.zeros((3, len(wedges)))
-    if cells is None:
-        needed = None
-    else:
-        touched = np.zeros(len(wedges), dtype=bool)
-        for _, own, nei in groups:
-            touched[own] = True
-            touched[nei[nei >= 0]] = True
-        needed = np.flatnonzero(touched)
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        rows = np.arange(len(wedges)) if needed is None else needed
-        halves = np.array_split(rows, 2)
-        for part, centres in zip(halves, pool.map(lambda r: _wedge_centroids_t(points_t, wedges[r]), halves)):
-            cc_t[:, part] = centres
-        jobs = []
-        for nodes, own, nei in groups:
-            for start in range(0, len(nodes), BLOCK_FACES):
-                block = slice(start, start + BLOCK_FACES)
-                jobs.append((nodes[block], own[block], nei[block]))
-        results = list(pool.map(lambda job: _block_checks(points_t, cc_t, *job), jobs))
-    if not jobs:
+    parts = []
+    _run_face_blocks(points, wedges, topology or face_topology(wedges), cells, lambda *block: parts.append(block))
+    if not parts:
         empty = np.zeros(0)
         return FoamFaceChecks(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), empty, empty)
-    owners = np.concatenate([job[1] for job in jobs])
-    neighbours = np.concatenate([job[2] for job in jobs])
-    return FoamFaceChecks(owners, neighbours, np.concatenate([r[0] for r in results]), np.concatenate([r[1] for r in results]))
+    return FoamFaceChecks(*(np.concatenate([part[i] for part in parts]) for i in range(4)))
+
+
+@dataclass(frozen=True)
+class FoamCellWorst:
+    """Worst figure of each cell's faces (0 for cells whose faces were not checked).
+
+    Attributes
+    ----------
+    skewness : (k,) float64
+    non_orthogonality_deg : (k,) float64
+    """
+
+    skewness: np.ndarray
+    non_orthogonality_deg: np.ndarray
+
+    def bad_cells(self, max_skewness=FOAM_MAX_SKEWNESS, max_non_orth=FOAM_MAX_NON_ORTHOGONALITY_DEG) -> np.ndarray:
+        """Sorted cells next to a face that checkMesh would reject."""
+        return np.flatnonzero((self.skewness > max_skewness) | (self.non_orthogonality_deg > max_non_orth))
+
+
+def foam_cell_worst(points: np.ndarray, wedges: np.ndarray, topology: FaceTopology | None = None,
+                    cells: np.ndarray | None = None) -> FoamCellWorst:
+    """The worst OpenFOAM face figures around each cell, without keeping per-face arrays.
+
+    Equal to reducing :func:`foam_face_checks` over both sides of every
+    face, in a fraction of its memory: each block of faces is folded into the
+    per-cell maxima as soon as it is computed.
+
+    Parameters
+    ----------
+    cells : (k,) bool, optional
+        Check only the faces of these cells (both sides of each face are
+        still updated); by default every face.
+    """
+    skew = np.zeros(len(wedges))
+    non_orth = np.zeros(len(wedges))
+
+    def fold(own, nei, block_skew, block_non_orth):
+        inner = nei >= 0
+        for target, values in ((skew, block_skew), (non_orth, block_non_orth)):
+            np.maximum.at(target, own, values)
+            np.maximum.at(target, nei[inner], values[inner])
+
+    _run_face_blocks(points, wedges, topology or face_topology(wedges), cells, fold)
+    return FoamCellWorst(skew, non_orth)
 
 
 def foam_aspect_ratio(points: np.ndarray, wedges: np.ndarray, topology: FaceTopology | None = None) -> np.ndarray:

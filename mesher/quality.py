@@ -37,7 +37,7 @@ from .volume import WEDGE_FACES, VolumeMesh, wedge_volumes
 EDGES = ((0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 3), (0, 3), (1, 4), (2, 5))
 
 #: Cells per block: the block's temporaries (a few MB) stay in the cache.
-BLOCK_CELLS = 8192
+BLOCK_CELLS = 4096
 
 
 @dataclass(frozen=True)
@@ -159,139 +159,60 @@ class CellQuality:
         return {m.name: getattr(self, m.name) for m in METRICS}
 
 
-# --------------------------------------------------------------------------- tables
+# --------------------------------------------------------------------------- geometry
+# A block of n wedges is held component first, (3, rows, n): every operation
+# runs on contiguous rows, and stacking the rows that play the same part (the
+# 9 edges, the 5 faces, the 12 quad corners) makes one numpy call do the work
+# of many, which is what the time went into when each row was its own array.
+# Wedge node k + 3 lies above node k, and quad k is (k, k+1, k+4, k+3) with
+# k + 1 taken mod 3 (:data:`mesher.volume.WEDGE_FACES`).
 
-
-def _signed_edge(tail: int, head: int) -> tuple[int, float]:
-    """Index into :data:`EDGES` and sign of the edge vector from ``tail`` to ``head``."""
-    if (tail, head) in EDGES:
-        return EDGES.index((tail, head)), 1.0
-    return EDGES.index((head, tail)), -1.0
-
-
-def _loop_edges(face) -> list[tuple[int, float]]:
-    """Signed edges ``face[k] -> face[k + 1]`` around a face."""
-    return [_signed_edge(face[k], face[(k + 1) % len(face)]) for k in range(len(face))]
-
-
-def _corners(face) -> list[tuple[int, int, float]]:
-    """Corners of a face as ``(edge to next, edge to previous, sign)``.
-
-    The cosine of the corner angle is ``sign * e_a . e_b / (|e_a| |e_b|)``
-    with both edges taken as leaving the corner node.
-    """
-    out = []
-    for i, node in enumerate(face):
-        a, sa = _signed_edge(node, face[(i + 1) % len(face)])
-        b, sb = _signed_edge(node, face[i - 1])
-        out.append((a, b, sa * sb))
-    return out
-
-
-_TRIS = WEDGE_FACES[:2]
-_QUADS = WEDGE_FACES[2:]
-_TRI_CORNERS = [c for face in _TRIS for c in _corners(face)]
-_QUAD_CORNERS = [_corners(face) for face in _QUADS]
-_QUAD_LOOPS = [_loop_edges(face) for face in _QUADS]
-#: The three edges meeting at each node (Verdict's corner Jacobians).
-_NODE_EDGES = [[i for i, edge in enumerate(EDGES) if node in edge] for node in range(6)]
 _RAD_TO_DEG = 180.0 / np.pi
 
 
-# --------------------------------------------------------------------------- geometry
-# Vectors are component-first (3, n) arrays so that every operation runs on
-# contiguous rows; gathering along a middle axis was several times slower.
+def _sum_of_products(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """(...) dot products of (3, ...) vectors, written to ``out`` if given."""
+    # einsum sums in its inner loop: twice as fast as a * b summed, no (3, ...) temporary.
+    return np.einsum("i...,i...->...", a, b, out=out)
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(n,) dot products of (3, n) vectors."""
-    out = a[0] * b[0]
-    out += a[1] * b[1]
-    out += a[2] * b[2]
+def _cross(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """(3, ...) cross products of (3, ...) vectors, written to ``out`` if given."""
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    if out is None:
+        out = np.empty(shape)
+    scratch = np.empty(shape[1:])
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        np.multiply(a[j], b[k], out=out[i])
+        np.multiply(a[k], b[j], out=scratch)
+        out[i] -= scratch
     return out
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(3, n) cross products of (3, n) vectors."""
-    out = np.empty_like(a)
-    np.multiply(a[1], b[2], out=out[0])
-    out[0] -= a[2] * b[1]
-    np.multiply(a[2], b[0], out=out[1])
-    out[1] -= a[0] * b[2]
-    np.multiply(a[0], b[1], out=out[2])
-    out[2] -= a[1] * b[0]
+def _with_next(ufunc, a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``ufunc(a[..., k + 1, :], b[..., k, :])`` along an axis of length 3 (k + 1 mod 3)."""
+    if out is None:
+        out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    ufunc(a[..., 1:, :], b[..., :2, :], out=out[..., :2, :])
+    ufunc(a[..., 0, :], b[..., 2, :], out=out[..., 2, :])
     return out
 
 
-def _reduce(function, arrays):
-    out = arrays[0].copy()
-    for array in arrays[1:]:
-        function(out, array, out=out)
+def _next(rows: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``rows`` rolled along an axis of length 3: row k holds row k + 1 (mod 3)."""
+    if out is None:
+        out = np.empty_like(rows)
+    out[..., :2, :] = rows[..., 1:, :]
+    out[..., 2, :] = rows[..., 0, :]
     return out
 
 
-def _tri_normals(p0, p1, p2) -> np.ndarray:
-    """(3, n) ``(p1 - p0) x (p2 - p0)``: twice the area vectors of triangles (mm^2)."""
-    return _cross(p1 - p0, p2 - p0)
-
-
-def _quad_normals(p0, p1, p2, p3) -> np.ndarray:
-    """(3, n) ``(p2 - p0) x (p3 - p1)``: twice the vector areas of quad loops (mm^2).
-
-    Exact for planar quads; for warped ones it is the vector area of the loop,
-    the sum over either diagonal split or over the fan around any point.
-    """
-    return _cross(p2 - p0, p3 - p1)
-
-
-class _Edges:
-    """The 9 edge vectors of a block of wedges, with cached dot products."""
-
-    def __init__(self, x):
-        self.vector = [x[head] - x[tail] for tail, head in EDGES]
-        self._dots = {}
-
-    def signed(self, tail: int, head: int) -> tuple[np.ndarray, float]:
-        index, sign = _signed_edge(tail, head)
-        return self.vector[index], sign
-
-    def dot(self, i: int, j: int) -> np.ndarray:
-        key = (i, j) if i <= j else (j, i)
-        if key not in self._dots:
-            self._dots[key] = _dot(self.vector[key[0]], self.vector[key[1]])
-        return self._dots[key]
-
-    def cross(self, tail_a: int, head_a: int, tail_b: int, head_b: int) -> np.ndarray:
-        """(x_head_a - x_tail_a) x (x_head_b - x_tail_b), both edges of the wedge."""
-        a, sa = self.signed(tail_a, head_a)
-        b, sb = self.signed(tail_b, head_b)
-        return _cross(a, b) if sa * sb > 0 else _cross(b, a)
-
-
-def _reflex_quads(edges: _Edges, loop, n: int) -> np.ndarray:
-    """(n,) bool: a quad has a corner whose normal opposes the quad's normal.
-
-    Verdict's test (``quad_minimum_maximum_angle``): corner normals
-    ``e_{i-1} x e_i`` against ``(p2 - p0) x (p3 - p1)``. By Binet-Cauchy,
-    ``(d1 x d2) . (e_{i-1} x e_i) = (d1 . e_{i-1})(d2 . e_i) - (d1 . e_i)(d2 . e_{i-1})``
-    with ``d1 = e_0 + e_1`` and ``d2 = e_1 + e_2``, so dot products of the
-    loop edges suffice. Loop edge ``k`` is ``sign_k * edge[index_k]``; the signs
-    are folded into the comparison.
-    """
-    (i0, s0), (i1, s1), (i2, s2), _ = loop
-
-    def combine(a, b, ratio):
-        return a + b if ratio > 0 else a - b
-
-    # d1 . e_j = s_j * s0 * u_j and d2 . e_j = s_j * s1 * v_j.
-    u = [combine(edges.dot(i0, index), edges.dot(i1, index), s1 * s0) for index, _ in loop]
-    v = [combine(edges.dot(i1, index), edges.dot(i2, index), s2 * s1) for index, _ in loop]
-    reflex = np.zeros(n, dtype=bool)
-    for i in range(4):
-        left, right = u[i - 1] * v[i], u[i] * v[i - 1]
-        factor = loop[i - 1][1] * loop[i][1] * s0 * s1
-        reflex |= (left < right) if factor > 0 else (left > right)
-    return reflex
+def _degrees(cos: np.ndarray) -> np.ndarray:
+    """Angles (degrees) of cosines, clipped to [-1, 1] first (overwrites ``cos``)."""
+    np.clip(cos, -1.0, 1.0, out=cos)
+    np.arccos(cos, out=cos)
+    cos *= _RAD_TO_DEG
+    return cos
 
 
 def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> None:
@@ -311,117 +232,172 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
         :func:`mesher.volume.wedge_volumes` may be <= 0 (the others are
         provably positive).
     """
-    x = [points_t[:, nodes] for nodes in wedges_t]
-    n = x[0].shape[1]
-    edges = _Edges(x)
-    length2 = [edges.dot(i, i) for i in range(len(EDGES))]
-    inv_length = [1.0 / np.sqrt(value) for value in length2]
-    ratio = _reduce(np.maximum, length2)
-    ratio /= _reduce(np.minimum, length2)
-    np.sqrt(ratio, out=out["edge_ratio"])
+    n = wedges_t.shape[1]
+    x = np.take(points_t, wedges_t, axis=1)  # (3, 6, n)
+    bottom, top = x[:, :3], x[:, 3:]
+    triangles = x.reshape(3, 2, 3, n)
 
-    def cosine(a: int, b: int, sign: float) -> np.ndarray:
-        value = edges.dot(a, b) * inv_length[a]
-        value *= inv_length[b] if sign > 0 else -inv_length[b]
-        return value
-
-    def degrees(cos: np.ndarray) -> np.ndarray:
-        return np.arccos(np.clip(cos, -1.0, 1.0, out=cos), out=cos) * _RAD_TO_DEG
+    # Edge rows: e_k = x_{k+1} - x_k on the bottom (0-2) and top (t_k, 3-5),
+    # v_k = x_{k+3} - x_k (6-8), and v_{k+1} (9-11), so that the edges
+    # meeting at the quad corners line up row by row.
+    edge = np.empty((3, 12, n))
+    loops = edge.reshape(3, 4, 3, n)[:, :2]  # (3, 2, 3, n): the triangles' loops
+    _with_next(np.subtract, triangles, triangles, out=loops)
+    e, t, v, v_next = edge[:, :3], edge[:, 3:6], edge[:, 6:9], edge[:, 9:]
+    v_pair = edge.reshape(3, 4, 3, n)[:, 2:]  # (3, 2, 3, n): v_k, v_{k+1}
+    np.subtract(top, bottom, out=v)
+    _next(v, out=v_next)
+    inv_length = np.empty((12, n))
+    length = inv_length[:9]
+    np.sqrt(_sum_of_products(edge[:, :9], edge[:, :9], out=length), out=length)
+    ratio = np.maximum.reduce(length)
+    np.divide(ratio, np.minimum.reduce(length), out=out["edge_ratio"])
+    np.divide(1.0, length, out=length)
+    _next(inv_length[6:9], out=inv_length[9:])
+    inv_loops = inv_length[:6].reshape(2, 3, n)
+    # Triangle corners are in rows (2, 3, n), row k for the corner at node
+    # k + 1 (mod 3) between e_{k+1} and e_k: 1 / (|e_{k+1}| |e_k|).
+    inv_corner = _with_next(np.multiply, inv_loops, inv_loops)
 
     # Equiangle skewness. The formula is monotone in each angle, so only the
-    # extreme cosines go through arccos.
-    tri_cos = [cosine(*corner) for corner in _TRI_CORNERS]
-    theta_max = degrees(_reduce(np.minimum, tri_cos))
-    theta_min = degrees(_reduce(np.maximum, tri_cos))
-    skew = np.maximum((theta_max - 60.0) / 120.0, (60.0 - theta_min) / 60.0)
-    quad_max_angle, quad_max_cos = [], []
-    for corners, loop in zip(_QUAD_CORNERS, _QUAD_LOOPS):
-        cos = [cosine(*corner) for corner in corners]
-        quad_max_cos.append(_reduce(np.maximum, cos))
-        angle = degrees(_reduce(np.minimum, cos))
-        # A reflex corner (concave or bow-tie quad): its angle is 360 - angle.
-        quad_max_angle.append(np.where(_reflex_quads(edges, loop, n), 360.0 - angle, angle))
-    theta_max = _reduce(np.maximum, quad_max_angle)
-    theta_min = degrees(_reduce(np.maximum, quad_max_cos))
-    np.maximum(skew, np.maximum((theta_max - 90.0) / 90.0, (90.0 - theta_min) / 90.0), out=out["skewness"])
+    # extreme cosines go through arccos. A triangle's corner between e_{k+1}
+    # and e_k has cos = -e_{k+1} . e_k / (|e_{k+1}| |e_k|).
+    minus_cos = np.empty((2, 3, n))
+    _sum_of_products(loops[:, :, 1:], loops[:, :, :2], out=minus_cos[:, :2])
+    _sum_of_products(loops[:, :, 0], loops[:, :, 2], out=minus_cos[:, 2])
+    minus_cos *= inv_corner
+    minus_cos = minus_cos.reshape(6, n)
+    theta_max = _degrees(np.negative(np.maximum.reduce(minus_cos)))
+    theta_min = _degrees(np.negative(np.minimum.reduce(minus_cos)))
+    skew = np.subtract(theta_max, 60.0, out=theta_max)
+    skew *= 1.0 / 120.0
+    theta_min -= 60.0
+    theta_min *= -1.0 / 60.0
+    np.maximum(skew, theta_min, out=skew)
+    # Quad k's corners: k (e_k, v_k), k+4 (t_k, v_{k+1}) with a + sign, and
+    # k+1 (e_k, v_{k+1}), k+3 (t_k, v_k) with a - sign: rows (4, 3, n).
+    quad_cos = np.empty((12, n))
+    _sum_of_products(edge[:, :6], edge[:, 6:], out=quad_cos[:6])
+    _sum_of_products(e, v_next, out=quad_cos[6:9])
+    _sum_of_products(t, v, out=quad_cos[9:])
+    quad_cos.reshape(2, 6, n)[:] *= inv_length[:6]
+    quad_cos[:6] *= inv_length[6:]
+    quad_cos[6:9] *= inv_length[9:]
+    quad_cos[9:] *= inv_length[6:9]
+    np.negative(quad_cos[6:], out=quad_cos[6:])
+    quad_min_cos = np.minimum.reduce(quad_cos.reshape(4, 3, n))  # (3, n)
 
-    # Faces in WEDGE_FACES order: normals N = 2 A (outward), |N|^2, centroids.
-    normal = [edges.cross(a, b, a, c) for a, b, c in _TRIS]
-    face_centroid = [(x[a] + x[b] + x[c]) * (1.0 / 3.0) for a, b, c in _TRIS]
-    warp = np.zeros(n)
-    for a, b, c, d in _QUADS:
-        quad_normal = _quad_normals(x[a], x[b], x[c], x[d])
-        norm2 = _dot(quad_normal, quad_normal)
-        # Area centroid of the split (a, b, c) + (a, c, d), each triangle
-        # weighted by its area projected on N: w1 = t1 . N, w2 = |N|^2 - w1.
-        side, sign = edges.signed(a, b)
-        t1 = _cross(side, x[c] - x[a]) if sign > 0 else _cross(x[c] - x[a], side)
-        weight = _dot(t1, quad_normal) / norm2
-        centroid = x[a] + x[c] + x[d] + weight * (x[b] - x[d])
-        centroid *= 1.0 / 3.0
-        flat = norm2 == 0.0
-        if flat.any():
-            centroid[:, flat] = (0.25 * (x[a] + x[b] + x[c] + x[d]))[:, flat]
-        normal.append(quad_normal)
-        face_centroid.append(centroid)
-        # 6 |tet(a, b, c, d)|: how far the quad's two diagonal splits differ.
-        rise, sign = edges.signed(a, d)
-        warp += np.abs(_dot(t1, rise))
-    norm2 = [_dot(v, v) for v in normal]
+    # Face area vectors N = 2 A (outward), in WEDGE_FACES order: bottom
+    # e_0 x e_2, top t_2 x t_0 = -(t_0 x t_2), quads (x_{k+4} - x_k) x (x_{k+3} - x_{k+1}).
+    normal = np.empty((3, 5, n))
+    _cross(loops[:, :, 0], loops[:, :, 2], out=normal[:, :2])
+    np.negative(normal[:, 1], out=normal[:, 1])
+    diagonal = _with_next(np.subtract, top, bottom)  # x_{k+4} - x_k
+    back = _with_next(np.subtract, bottom, top)  # x_{k+1} - x_{k+3}
+    quad_normal = normal[:, 2:]
+    _cross(back, diagonal, out=quad_normal)
+    norm2 = _sum_of_products(normal, normal)  # (5, n)
+    quad_norm2 = norm2[2:]
 
-    # Verdict's corner Jacobians: the vertical edge at each node against its
-    # triangle's normal (x1 - x0) x (x2 - x0) = -N_bottom, N_top on top.
-    scaled = []
-    for k, (i, j, m) in enumerate(_NODE_EDGES):
-        value = _dot(edges.vector[6 + k % 3], normal[k // 3])
-        value *= inv_length[i] * inv_length[j] * inv_length[m] * (-1.0 if k < 3 else 1.0)
-        scaled.append(value)
-    np.multiply(_reduce(np.minimum, scaled), 2.0 / np.sqrt(3.0), out=out["scaled_jacobian"])
+    # Corner normals around quad k's loop (k, k+1, k+4, k+3): c_0 = e_k x v_k,
+    # c_1 = e_k x v_{k+1}, c_2 and c_3, with c_0 + c_2 = c_1 + c_3 = N (the two
+    # diagonal splits). Verdict (quad_minimum_maximum_angle) takes the largest
+    # angle of a quad as reflex, 360 - angle, when a corner normal opposes N,
+    # c_i . N < 0: when c_0 . N or c_1 . N lies outside [0, |N|^2]. Reflex
+    # corners are rare, so the angles go through arccos once per cell.
+    corner = _cross(e[:, None], v_pair)  # (3, 2, 3, n): c_0, c_1
+    corner_n = _sum_of_products(corner, quad_normal[:, None])  # (2, 3, n)
+    reflex = np.minimum.reduce(corner_n) < 0.0
+    reflex |= np.maximum.reduce(corner_n) > quad_norm2
+    theta_max = _degrees(np.minimum.reduce(quad_min_cos))
+    concave = np.flatnonzero(reflex.any(axis=0))
+    if len(concave):
+        angle = _degrees(quad_min_cos[:, concave])
+        np.subtract(360.0, angle, out=angle, where=reflex[:, concave])
+        theta_max[concave] = np.maximum.reduce(angle)
+    theta_min = _degrees(np.maximum.reduce(quad_cos))
+    theta_max -= 90.0
+    theta_min -= 90.0
+    np.negative(theta_min, out=theta_min)
+    np.maximum(theta_max, theta_min, out=theta_max)
+    theta_max *= 1.0 / 90.0
+    np.maximum(skew, theta_max, out=out["skewness"])
 
-    # Volume centroid from pyramids on the faces (OpenFOAM's construction).
-    estimate = _reduce(np.add, face_centroid)
+    # Face centroids: vertex means of the triangles; for quads the split
+    # (k, k+1, k+4) + (k, k+4, k+3), each triangle weighted by its area
+    # projected on N: w1 = c_1 . N / |N|^2 and w2 = 1 - w1.
+    face_centroid = np.empty((3, 5, n))
+    np.add.reduce(triangles, axis=2, out=face_centroid[:, :2])
+    face_centroid[:, :2] *= 1.0 / 3.0
+    pillar = np.add(bottom, top)  # x_k + x_{k+3}
+    quad_mean = _with_next(np.add, pillar, pillar)
+    quad_mean *= 0.25
+    quad_centroid = face_centroid[:, 2:]
+    _with_next(np.add, top, pillar, out=quad_centroid)  # x_k + x_{k+3} + x_{k+4}
+    weight = np.divide(corner_n[1], quad_norm2)
+    back *= weight
+    quad_centroid += back
+    quad_centroid *= 1.0 / 3.0
+    flat = quad_norm2 == 0.0
+    if flat.any():
+        np.copyto(quad_centroid, quad_mean, where=flat)
+    # 6 |tet(k, k+1, k+4, k+3)|: how far the quad's two diagonal splits differ.
+    warp = np.add.reduce(np.abs(_sum_of_products(corner[:, 1], v)))
+
+    # Verdict's corner Jacobians, in the rows of the triangle corners: at
+    # bottom node k + 1, v_{k+1} . (e_{k+1} x -e_k) = -v_{k+1} . N_bottom; at
+    # top node k + 4, v_{k+1} . N_top.
+    jacobian = _sum_of_products(v_next[:, None], normal[:, :2, None])  # (2, 3, n)
+    np.negative(jacobian[0], out=jacobian[0])
+    jacobian *= inv_corner
+    jacobian *= inv_length[9:]
+    np.multiply(np.minimum.reduce(jacobian.reshape(6, n)), 2.0 / np.sqrt(3.0), out=out["scaled_jacobian"])
+
+    # Volume centroid from pyramids on the faces (OpenFOAM's construction),
+    # taken relative to the mean of the face centroids.
+    estimate = np.add.reduce(face_centroid, axis=1)
     estimate *= 0.2
-    offset = [c - estimate for c in face_centroid]
-    pyramid = [_dot(v, o) for v, o in zip(normal, offset)]  # 6 x pyramid volumes
-    six_volume = _reduce(np.add, pyramid)
-    moment = _reduce(np.add, [p * o for p, o in zip(pyramid, offset)])
+    offset = face_centroid
+    offset -= estimate[:, None]
+    pyramid = _sum_of_products(normal, offset)  # (5, n): 6 x pyramid volumes
+    six_volume = np.add.reduce(pyramid)
+    moment = np.einsum("ijk,jk->ik", offset, pyramid)
     moment *= 0.75 / six_volume
-    centroid = out["centroid"]
-    np.add(estimate, moment, out=centroid)
     empty = six_volume == 0.0
     if empty.any():
-        centroid[:, empty] = estimate[:, empty]
+        moment[:, empty] = 0.0
+    np.add(estimate, moment, out=out["centroid"])
 
     # Verdict's 11-tetrahedra volume: the faces' vertex means, not centroids.
-    volume = pyramid[0] + pyramid[1]
-    for quad_normal, (a, b, c, d) in zip(normal[2:], _QUADS):
-        mean = x[a] + x[b] + x[c] + x[d]
-        mean *= 0.25
-        mean -= estimate
-        volume += _dot(quad_normal, mean)
+    quad_mean -= estimate[:, None]
+    volume = np.add.reduce(_sum_of_products(quad_normal, quad_mean))
+    volume += pyramid[0]
+    volume += pyramid[1]
     np.multiply(volume, 1.0 / 6.0, out=out["volume"])
     # wedge_volumes splits each quad along one diagonal: it differs from this
     # volume by at most half the quads' warp tetrahedra (warp / 12); the
     # margin doubles that and adds room for rounding.
-    magnitude = _reduce(np.add, [np.abs(p) for p in pyramid])
-    np.less_equal(volume - warp, 1e-9 * magnitude, out=out["maybe_nonpositive"])
+    magnitude = np.add.reduce(np.abs(pyramid, out=pyramid))
+    volume -= warp
+    np.less_equal(volume, 1e-9 * magnitude, out=out["maybe_nonpositive"])
 
-    cos_face, distance2 = [], []
-    for v, v2, c in zip(normal, norm2, face_centroid):
-        to_face = c - centroid
-        v_dot_f = _dot(v, to_face)
-        cos_face.append(v_dot_f / np.sqrt(v2 * _dot(to_face, to_face)))
-        v_dot_f *= v_dot_f
-        v_dot_f /= v2
-        distance2.append(v_dot_f)  # squared normal distance to the face
-    for p in x:
-        to_node = p - centroid
-        distance2.append(_dot(to_node, to_node))
-    min_cos_face = _reduce(np.minimum, cos_face)
-    out["orthogonal_quality"][:] = min_cos_face
+    # Cosines to the face centroids; squared distances to faces and nodes.
+    to_face = offset
+    to_face -= moment[:, None]
+    along = _sum_of_products(normal, to_face)  # (5, n)
+    cos_face = _sum_of_products(to_face, to_face)
+    cos_face *= norm2
+    np.sqrt(cos_face, out=cos_face)
+    np.divide(along, cos_face, out=cos_face)
+    distance2 = np.empty((11, n))
+    np.multiply(along, along, out=distance2[:5])
+    distance2[:5] /= norm2
+    x -= out["centroid"][:, None]
+    _sum_of_products(x, x, out=distance2[5:])
+    min_cos_face = np.minimum.reduce(cos_face, out=out["orthogonal_quality"])
     np.subtract(1.0, min_cos_face, out=out["squish"])
-    ratio = _reduce(np.maximum, distance2)
-    ratio /= _reduce(np.minimum, distance2)
+    ratio = np.maximum.reduce(distance2)
+    ratio /= np.minimum.reduce(distance2)
     np.sqrt(ratio, out=out["aspect_ratio"])
 
 
@@ -443,10 +419,14 @@ def _neighbour_cosines(points_t: np.ndarray, centroid_t: np.ndarray, nodes: np.n
         Cosine between the face area vector and the vector from the owner's
         centroid to the neighbour's; the same seen from either cell.
     """
-    corners = [points_t[:, column] for column in nodes.T]
-    normal = _tri_normals(*corners) if len(corners) == 3 else _quad_normals(*corners)
-    between = centroid_t[:, neighbour] - centroid_t[:, owner]
-    return _dot(normal, between) / np.sqrt(_dot(normal, normal) * _dot(between, between))
+    p = np.take(points_t, nodes.T, axis=1)  # (3, m, f)
+    if len(nodes.T) == 3:
+        normal = _cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    else:
+        normal = _cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])
+    between = np.take(centroid_t, neighbour, axis=1)
+    between -= np.take(centroid_t, owner, axis=1)
+    return _sum_of_products(normal, between) / np.sqrt(_sum_of_products(normal, normal) * _sum_of_products(between, between))
 
 
 def _sanitise(fields: dict) -> None:
@@ -509,6 +489,10 @@ def cell_quality(
         topology = face_topology(wedges)
 
     fields = {m.name: np.empty(n_cells) for m in METRICS}
+    # One slot past the cells takes the neighbour term of boundary faces
+    # (neighbour -1), so that no face list needs masking.
+    ortho = np.empty(n_cells + 1)
+    fields["orthogonal_quality"] = ortho[:n_cells]
     fields["centroid"] = np.empty((3, n_cells))
     fields["maybe_nonpositive"] = np.empty(n_cells, dtype=bool)
 
@@ -516,25 +500,23 @@ def cell_quality(
         block = slice(start, start + BLOCK_CELLS)
         _block_metrics(points_t, wedges[block].T, {name: values[..., block] for name, values in fields.items()})
 
-    interior = []
-    for nodes, owner, neighbour in (
+    shapes = (
         (topology.tri_nodes, topology.tri_owner, topology.tri_neighbour),
         (topology.quad_nodes, topology.quad_owner, topology.quad_neighbour),
-    ):
-        inner = neighbour >= 0
-        interior.append((nodes[inner], owner[inner], neighbour[inner]))
-    cosines = [np.empty(len(owner)) for _, owner, _ in interior]
+    )
+    cosines = [np.empty(len(owner)) for _, owner, _ in shapes]
     face_block = 4 * BLOCK_CELLS
 
     def faces(job) -> None:
         shape, start = job
         block = slice(start, start + face_block)
-        nodes, owner, neighbour = interior[shape]
-        cosines[shape][block] = _neighbour_cosines(
-            points_t, fields["centroid"], nodes[block], owner[block], neighbour[block]
-        )
+        nodes, owner, neighbour = shapes[shape]
+        cosine = cosines[shape][block]
+        cosine[:] = _neighbour_cosines(points_t, fields["centroid"], nodes[block], owner[block], neighbour[block])
+        # A boundary face has no neighbour term: +inf leaves the minimum alone.
+        cosine[neighbour[block] < 0] = np.inf
 
-    face_jobs = [(shape, start) for shape, (_, owner, _) in enumerate(interior)
+    face_jobs = [(shape, start) for shape, (_, owner, _) in enumerate(shapes)
                  for start in range(0, len(owner), face_block)]
     workers = workers or 1
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -547,8 +529,7 @@ def cell_quality(
                 cells(start)
             for job in face_jobs:
                 faces(job)
-        ortho = fields["orthogonal_quality"]
-        for (_, owner, neighbour), cosine in zip(interior, cosines):
+        for (_, owner, neighbour), cosine in zip(shapes, cosines):
             np.minimum.at(ortho, owner, cosine)
             np.minimum.at(ortho, neighbour, cosine)
 

@@ -32,7 +32,7 @@ from typing import Callable
 import numpy as np
 
 from .errors import NoVolumeError
-from .foam_checks import FOAM_MAX_NON_ORTHOGONALITY_DEG, FOAM_MAX_SKEWNESS, foam_face_checks
+from .foam_checks import FOAM_MAX_NON_ORTHOGONALITY_DEG, FOAM_MAX_SKEWNESS, foam_cell_worst
 from .tolerances import (REGULAR_MAX_HEIGHT_CELLS, REGULAR_MAX_SLOPE, REGULAR_MIN_HEIGHT_CELLS,
                          REPAIR_MAX_FOAM_SKEWNESS, REPAIR_MAX_ROUNDS)
 
@@ -141,28 +141,36 @@ def regular_cells(points: np.ndarray, wedges: np.ndarray) -> np.ndarray:
     -------
     (k,) bool
     """
-    ok = np.ones(len(wedges), dtype=bool)
-    if len(wedges) == 0:
-        return ok
-    columns = np.ascontiguousarray(wedges.T)  # (6, k): one contiguous row per node slot
-    z = np.take(np.ascontiguousarray(points[:, 2]), columns)  # (6, k)
-    bottom = columns[:3]
-    x = np.take(np.ascontiguousarray(points[:, 0]), bottom)
-    y = np.take(np.ascontiguousarray(points[:, 1]), bottom)
+    ok = np.empty(len(wedges), dtype=bool)
+    x, y, z = (np.ascontiguousarray(points[:, axis]) for axis in range(3))
+    for start in range(0, len(wedges), REGULAR_BLOCK_CELLS):
+        block = slice(start, start + REGULAR_BLOCK_CELLS)
+        ok[block] = _regular_block(x, y, z, np.ascontiguousarray(wedges[block].T))
+    return ok
+
+
+#: Cells per block of :func:`regular_cells`: bounded temporaries, cache-sized.
+REGULAR_BLOCK_CELLS = 65536
+
+
+def _regular_block(x, y, z, columns) -> np.ndarray:
+    """:func:`regular_cells` of one block; ``columns`` (6, b) are its wedges' nodes by slot."""
+    zz = np.take(z, columns)  # (6, b)
+    xb, yb = np.take(x, columns[:3]), np.take(y, columns[:3])
     length2 = []
     for a, b in ((0, 1), (1, 2), (2, 0)):
-        dx, dy = x[a] - x[b], y[a] - y[b]
+        dx, dy = xb[a] - xb[b], yb[a] - yb[b]
         length2.append(dx * dx + dy * dy)
     size2 = np.maximum(np.maximum(length2[0], length2[1]), length2[2])
-    heights = z[3:] - z[:3]  # (3, k)
+    heights = zz[3:] - zz[:3]  # (3, b)
     low, high = heights.min(axis=0), heights.max(axis=0)
-    ok &= low * low >= REGULAR_MIN_HEIGHT_CELLS ** 2 * size2
+    ok = low * low >= REGULAR_MIN_HEIGHT_CELLS ** 2 * size2
     ok &= high * high <= REGULAR_MAX_HEIGHT_CELLS ** 2 * size2
     slope2 = REGULAR_MAX_SLOPE ** 2
     for (a, b), l2 in zip(((0, 1), (1, 2), (2, 0)), length2):
         limit = slope2 * l2
         for shift in (0, 3):
-            dz = z[a + shift] - z[b + shift]
+            dz = zz[a + shift] - zz[b + shift]
             ok &= dz * dz <= limit
     return ok
 
@@ -235,13 +243,11 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
 
     def judge_faces(built, rows, cells):
         """Record the worst face figures per base triangle; return the cells next to a rejected face."""
-        checks = foam_face_checks(built.local_points, built.wedges, built.topology, cells)
-        for side in (checks.owner, checks.neighbour):
-            inner = side >= 0
-            side_tri = rows[built.cell_column[side[inner]]]
-            np.maximum.at(worst["foam_skewness"], side_tri, checks.skewness[inner])
-            np.maximum.at(worst["foam_non_orthogonality_deg"], side_tri, checks.non_orthogonality_deg[inner])
-        return checks.bad_cells(limits.foam_skewness, limits.foam_non_orthogonality_deg)
+        around = foam_cell_worst(built.local_points, built.wedges, built.topology, cells)
+        cell_tri = rows[built.cell_column]
+        np.maximum.at(worst["foam_skewness"], cell_tri, around.skewness)
+        np.maximum.at(worst["foam_non_orthogonality_deg"], cell_tri, around.non_orthogonality_deg)
+        return around.bad_cells(limits.foam_skewness, limits.foam_non_orthogonality_deg)
 
     # Round 0: the whole mesh. Fluent's metrics depend on the cell alone and
     # the cells that stay never move, so they are judged here only.
@@ -261,13 +267,17 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     # between two regular cells can still be skewed (seen on the NIOSH pair).
     bad[judge_faces(first, rows, None)] = True
     bad_tri = rows[np.unique(first.cell_column[bad])]
+    if not enabled or len(bad_tri) == 0:
+        return RepairResult(first, active, rejected, dropped, n_pieces, 0, worst, judged)
+    # Later builds need only the column heights of the first: let its cells go.
+    first = first.heights_only() if hasattr(first, "heights_only") else first
 
     # Later rounds: leave out the rejected triangles, then judge again only the
     # faces that can have changed, those of the cells next to the cut, on a
     # small build of them and one ring around (so each of their faces has
     # both its cells); the whole mesh is built once more at the end.
     attempt = 0
-    while enabled and len(bad_tri) and attempt < max_rounds:
+    while len(bad_tri) and attempt < max_rounds:
         attempt += 1
         rejected[bad_tri] = True
         before = active.copy()
@@ -288,5 +298,4 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
         cells = recheck[local_rows][local.cell_column]
         bad_cells = judge_faces(local, local_rows, cells)
         bad_tri = local_rows[np.unique(local.cell_column[bad_cells])]
-    built = first if attempt == 0 else build(active, first)
-    return RepairResult(built, active, rejected, dropped, n_pieces, attempt, worst, judged)
+    return RepairResult(build(active, first), active, rejected, dropped, n_pieces, attempt, worst, judged)

@@ -101,18 +101,20 @@ def hex_lines(values: np.ndarray, width: int, prefix: bytes = b"") -> bytes:
     Returns
     -------
     bytes
-        ``r`` lines, each ending in ``\\n``.
+        ``r`` lines, each ending in ``\n``.
     """
-    values = np.asarray(values, dtype=np.int64)
+    return b"".join(iter_hex_lines(values, width, prefix))
+
+
+def iter_hex_lines(values: np.ndarray, width: int, prefix: bytes = b""):
+    """:func:`hex_lines` in pieces of at most ``_CHUNK_ROWS`` lines (bounded memory)."""
+    values = np.asarray(values)
     n_rows, n_cols = values.shape
-    if n_rows == 0:
-        return b""
     n_bytes = width // 2
     field = width + 1
     lead = len(prefix)
-    out = []
     for start in range(0, n_rows, _CHUNK_ROWS):
-        chunk = values[start:start + _CHUNK_ROWS]
+        chunk = values[start:start + _CHUNK_ROWS].astype(np.int64, copy=False)
         rows = len(chunk)
         pairs = np.empty((rows, n_cols, n_bytes), dtype=np.uint16)
         for k in range(n_bytes):
@@ -124,8 +126,7 @@ def hex_lines(values: np.ndarray, width: int, prefix: bytes = b"") -> bytes:
         body[:, :, :width] = pairs.view(np.uint8).reshape(rows, n_cols, width)
         body[:, :, width] = ord(" ")
         body[:, -1, width] = ord("\n")
-        out.append(block.tobytes())
-    return b"".join(out)
+        yield block.tobytes()
 
 
 def decimal_lines(values: np.ndarray, decimals: int = 9) -> bytes:
@@ -315,10 +316,6 @@ def write_fluent(mesh: VolumeMesh, path: Path) -> None:
     # with c0 = neighbour, c1 = owner; boundary faces are reversed, c0 = owner, c1 = 0.
     n_points = mesh.n_points
     id_width = _hex_width(max(n_points, n_cells))
-    tri_nodes = topo.tri_nodes + 1
-    quad_nodes = topo.quad_nodes + 1
-    c0 = np.where(boundary, cell_id[owner], cell_id[np.maximum(neighbour, 0)])
-    c1 = np.where(boundary, 0, cell_id[owner])
 
     with open(path, "wb") as out:
         out.write(b'(0 "pentamesh layered wedge mesh, units mm")\n(2 3)\n')
@@ -339,15 +336,21 @@ def write_fluent(mesh: VolumeMesh, path: Path) -> None:
             count = len(members)
             out.write(f"(13 ({zone_id:x} {face_first:x} {face_first + count - 1:x} {code:x} 0)(\n".encode())
             face_first += count
-            for faces, nodes, size in ((tris, tri_nodes, 3), (quads - n_tri, quad_nodes, 4)):
-                if len(faces) == 0:
-                    continue
-                global_faces = faces if size == 3 else faces + n_tri
-                rows = nodes[faces]
-                flip = boundary[global_faces]
-                rows = np.where(flip[:, None], rows[:, ::-1], rows)
-                table = np.column_stack([rows, c0[global_faces], c1[global_faces]])
-                out.write(hex_lines(table, id_width, prefix=b"%d " % size))
+            for faces, nodes, size in ((tris, topo.tri_nodes, 3), (quads - n_tri, topo.quad_nodes, 4)):
+                offset = 0 if size == 3 else n_tri
+                # A chunk of faces at a time: the table and its text stay small.
+                for start in range(0, len(faces), _CHUNK_ROWS):
+                    chunk = faces[start:start + _CHUNK_ROWS]
+                    global_faces = chunk + offset
+                    flip = boundary[global_faces]
+                    table = np.empty((len(chunk), size + 2), dtype=np.int64)
+                    rows = nodes[chunk] + 1
+                    table[:, :size] = np.where(flip[:, None], rows[:, ::-1], rows)
+                    own_id = cell_id[owner[global_faces]]
+                    table[:, size] = np.where(flip, own_id, cell_id[np.maximum(neighbour[global_faces], 0)])
+                    table[:, size + 1] = np.where(flip, 0, own_id)
+                    for text in iter_hex_lines(table, id_width, prefix=b"%d " % size):
+                        out.write(text)
             out.write(b"))\n")
             zone_entries.append((zone_id, type_name, name))
         for zone_id, type_name, name in zone_entries:
