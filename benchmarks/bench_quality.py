@@ -9,7 +9,8 @@ columns, as pentamesh builds them), then times:
 - ``cell_quality`` with the topology given, on 1 and on 2 threads,
 - ``cell_quality`` from scratch, and ``quality_report``.
 
-Prints wall and CPU seconds (best of three) and the peak memory of the metrics
+Prints wall and CPU seconds (best of five; other work on the machine makes
+single runs noisy) and the peak memory of the metrics
 (tracemalloc, which numpy reports its arrays to). Run:
 ``python benchmarks/bench_quality.py [--cells-per-side 100] [--layers 50]``.
 """
@@ -54,7 +55,7 @@ def extruded_mesh(n: int, layers: int, size_mm: float = 200.0) -> VolumeMesh:
                       np.repeat(np.arange(len(tris)), layers))
 
 
-def timed(function, repeat: int = 3):
+def timed(function, repeat: int = 5):
     """Best wall and CPU seconds of ``repeat`` calls, and the last result."""
     best_wall = best_cpu = float("inf")
     for _ in range(repeat):

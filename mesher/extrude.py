@@ -131,21 +131,25 @@ def column_face_topology(wedges: np.ndarray, triangles: np.ndarray, n_layers: in
     FaceTopology
     """
     from .edges import triangle_edge_keys
-    from .topology import FaceTopology
+    from .topology import FaceTopology, index_dtype
 
     n = n_layers
     t = len(triangles)
     k = t * n
-    layers = np.arange(n, dtype=np.int64)
+    # Arrays are made in their final index type: no int64 copy of the largest ones.
+    dtype = index_dtype((int(triangles.max()) + 1) * (n + 1) if t else 0, k)
+    layers = np.arange(n, dtype=dtype)
     # Triangles: the bottom of every column (outward: down), then the top of
     # every cell, owned by that cell; the cell above is its neighbour.
-    tri_nodes = np.empty((t + k, 3), dtype=np.int64)
+    tri_nodes = np.empty((t + k, 3), dtype=dtype)
     tri_nodes[:t] = wedges[::n][:, [0, 2, 1]]
     tri_nodes[t:] = wedges[:, 3:6]
-    tri_owner = np.concatenate([np.arange(0, k, n, dtype=np.int64), np.arange(k, dtype=np.int64)])
-    tri_face = np.ones(t + k, dtype=np.int64)
+    tri_owner = np.empty(t + k, dtype=dtype)
+    tri_owner[:t] = np.arange(0, k, n)
+    tri_owner[t:] = np.arange(k)
+    tri_face = np.ones(t + k, dtype=dtype)
     tri_face[:t] = 0
-    tri_neighbour = np.empty(t + k, dtype=np.int64)
+    tri_neighbour = np.empty(t + k, dtype=dtype)
     tri_neighbour[:t] = -1
     tri_neighbour[t:] = np.arange(1, k + 1)
     tri_neighbour[t + n - 1::n] = -1
@@ -163,14 +167,15 @@ def column_face_topology(wedges: np.ndarray, triangles: np.ndarray, n_layers: in
     first = order[starts]  # (triangle * 3 + local edge) owning each edge
     second = np.where(counts >= 2, order[np.minimum(starts + 1, len(order) - 1)], -1)
     own_tri, own_edge = first // 3, first % 3
-    quad_owner = (own_tri[:, None] * n + layers).ravel()
-    quad_neighbour = np.where(second[:, None] >= 0, (second // 3)[:, None] * n + layers, -1).ravel()
-    quad_face = np.repeat(EDGE_TO_FACE[own_edge], n)
+    quad_owner = (own_tri.astype(dtype)[:, None] * n + layers).ravel()
+    quad_neighbour = np.where(second[:, None] >= 0, (second // 3).astype(dtype)[:, None] * n + layers, -1).ravel()
+    quad_neighbour = quad_neighbour.astype(dtype, copy=False)
+    quad_face = np.repeat(EDGE_TO_FACE[own_edge].astype(dtype), n)
     # Side quad of edge (a -> b) of the owner, layer k: (a_k, b_k, b_k+1, a_k+1),
     # which is the owner's local face 2, 3 or 4 in mesher.volume's order.
-    a = triangles[own_tri, own_edge] * (n + 1)
-    b = triangles[own_tri, (own_edge + 1) % 3] * (n + 1)
-    quad_nodes = np.empty((len(first) * n, 4), dtype=np.int64)
+    a = (triangles[own_tri, own_edge] * (n + 1)).astype(dtype)
+    b = (triangles[own_tri, (own_edge + 1) % 3] * (n + 1)).astype(dtype)
+    quad_nodes = np.empty((len(first) * n, 4), dtype=dtype)
     quad_nodes[:, 0] = (a[:, None] + layers).ravel()
     quad_nodes[:, 1] = (b[:, None] + layers).ravel()
     np.add(quad_nodes[:, 1], 1, out=quad_nodes[:, 2])

@@ -125,7 +125,7 @@ class FoamFaceChecks:
 
 
 #: Faces per block: keeps temporaries in cache and lets two threads share the work.
-BLOCK_FACES = 65536
+BLOCK_FACES = 16384
 
 
 def _block_checks(points_t, cc_t, nodes, own, nei):

@@ -1,7 +1,7 @@
 """Per-cell quality of a wedge mesh: the numbers Fluent, VTK and OpenFOAM show.
 
 All metrics are computed for every cell at once, with numpy, in blocks of
-cells small enough for the processor cache (and on both cores); nothing loops
+cells sized for the processor cache (optionally on both cores); nothing loops
 over cells in Python. Wedges are in Gmsh prism order (see :mod:`mesher.volume`)
 and may have any shape: pentamesh's own wedges have side edges along z, but no
 formula here assumes it.
@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .topology import FaceTopology, face_topology
-from .volume import WEDGE_FACES, VolumeMesh, wedge_volumes
+from .volume import VolumeMesh, wedge_volumes
 
 #: The 9 edges of a wedge as (tail, head) node pairs: bottom, top, vertical.
 EDGES = ((0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 3), (0, 3), (1, 4), (2, 5))
@@ -209,7 +209,9 @@ def _next(rows: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
 
 def _degrees(cos: np.ndarray) -> np.ndarray:
     """Angles (degrees) of cosines, clipped to [-1, 1] first (overwrites ``cos``)."""
-    np.clip(cos, -1.0, 1.0, out=cos)
+    # np.minimum and np.maximum: np.clip's Python wrapper costs more per call.
+    np.minimum(cos, 1.0, out=cos)
+    np.maximum(cos, -1.0, out=cos)
     np.arccos(cos, out=cos)
     cos *= _RAD_TO_DEG
     return cos
@@ -238,8 +240,8 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
     triangles = x.reshape(3, 2, 3, n)
 
     # Edge rows: e_k = x_{k+1} - x_k on the bottom (0-2) and top (t_k, 3-5),
-    # v_k = x_{k+3} - x_k (6-8), and v_{k+1} (9-11), so that the edges
-    # meeting at the quad corners line up row by row.
+    # v_k = x_{k+3} - x_k (6-8), as in EDGES; then v_{k+1} (9-11), so that
+    # the edges meeting at the quad corners line up row by row.
     edge = np.empty((3, 12, n))
     loops = edge.reshape(3, 4, 3, n)[:, :2]  # (3, 2, 3, n): the triangles' loops
     _with_next(np.subtract, triangles, triangles, out=loops)
@@ -496,9 +498,14 @@ def cell_quality(
     fields["centroid"] = np.empty((3, n_cells))
     fields["maybe_nonpositive"] = np.empty(n_cells, dtype=bool)
 
+    # Degenerate cells divide by zero; they get their worst values in _sanitise.
+    # np.errstate holds per thread, so each job sets it.
+    quiet = dict(divide="ignore", invalid="ignore", over="ignore")
+
     def cells(start: int) -> None:
         block = slice(start, start + BLOCK_CELLS)
-        _block_metrics(points_t, wedges[block].T, {name: values[..., block] for name, values in fields.items()})
+        with np.errstate(**quiet):
+            _block_metrics(points_t, wedges[block].T, {name: values[..., block] for name, values in fields.items()})
 
     shapes = (
         (topology.tri_nodes, topology.tri_owner, topology.tri_neighbour),
@@ -512,23 +519,24 @@ def cell_quality(
         block = slice(start, start + face_block)
         nodes, owner, neighbour = shapes[shape]
         cosine = cosines[shape][block]
-        cosine[:] = _neighbour_cosines(points_t, fields["centroid"], nodes[block], owner[block], neighbour[block])
+        with np.errstate(**quiet):
+            cosine[:] = _neighbour_cosines(points_t, fields["centroid"], nodes[block], owner[block], neighbour[block])
         # A boundary face has no neighbour term: +inf leaves the minimum alone.
         cosine[neighbour[block] < 0] = np.inf
 
     face_jobs = [(shape, start) for shape, (_, owner, _) in enumerate(shapes)
                  for start in range(0, len(owner), face_block)]
     workers = workers or 1
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        if workers > 1 and n_cells > BLOCK_CELLS:
-            with ThreadPoolExecutor(max_workers=workers) as pool:
-                list(pool.map(cells, range(0, n_cells, BLOCK_CELLS)))
-                list(pool.map(faces, face_jobs))
-        else:
-            for start in range(0, n_cells, BLOCK_CELLS):
-                cells(start)
-            for job in face_jobs:
-                faces(job)
+    if workers > 1 and n_cells > BLOCK_CELLS:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(cells, range(0, n_cells, BLOCK_CELLS)))
+            list(pool.map(faces, face_jobs))
+    else:
+        for start in range(0, n_cells, BLOCK_CELLS):
+            cells(start)
+        for job in face_jobs:
+            faces(job)
+    with np.errstate(**quiet):  # NaN cosines of degenerate cells
         for (_, owner, neighbour), cosine in zip(shapes, cosines):
             np.minimum.at(ortho, owner, cosine)
             np.minimum.at(ortho, neighbour, cosine)

@@ -788,7 +788,7 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
     zo = cell_zone[own]
     zn = np.where(inner, cell_zone[np.maximum(nei, 0)], -1)
     edge = inner & ((zo == MEDIUM) != (zn == MEDIUM))
-    face_sets["respirator_edge"] = np.column_stack([own[edge], topology.quad_owner_face[edge]])
+    face_sets["respirator_edge"] = np.column_stack([own[edge], topology.quad_owner_face[edge]]).astype(np.int64)
     return _Built(columns, local_tri, interfaces, anchored, levels, slot_layers, interface_levels, smooth_info,
                   extruded.points, extruded.wedges, cell_zone, extruded.cell_layer, extruded.cell_column,
                   face_sets, topology, exterior_summary)

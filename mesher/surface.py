@@ -225,6 +225,37 @@ def surface_from_arrays(points, triangles, name="surface", source=None, units="m
     return clean_surface(points, triangles, name=name, source=source, units=units)
 
 
+def unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """First occurrence and inverse of the unique rows of an integer table.
+
+    The same as ``np.unique(rows, axis=0, return_index=True,
+    return_inverse=True)[1:]`` (unique rows in lexicographic order, the first
+    occurrence of each), by a stable lexsort of the columns, which is
+    several times faster than sorting rows as records.
+
+    Parameters
+    ----------
+    rows : (n, c) int64
+
+    Returns
+    -------
+    first : (u,) int64
+        Row index of the first occurrence of each unique row.
+    inverse : (n,) int64
+        Unique row of each row.
+    """
+    if len(rows) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    order = np.lexsort(rows.T[::-1])
+    ordered = rows[order]
+    new = np.ones(len(rows), dtype=bool)
+    new[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
+    group = np.cumsum(new) - 1
+    inverse = np.empty(len(rows), dtype=np.int64)
+    inverse[order] = group
+    return order[new], inverse
+
+
 def clean_surface(points, triangles, name="surface", source=None, units="mm",
                   triangulated_polygons=0) -> Surface:
     """Weld coincident vertices and drop degenerate, duplicate and unused parts.
@@ -242,9 +273,9 @@ def clean_surface(points, triangles, name="surface", source=None, units="mm",
     where = source or name
     n_in = len(points)
     keys = np.round(points / WELD_TOLERANCE_MM).astype(np.int64)
-    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-    # np.unique sorts by position; renumber by first appearance so vertex
-    # numbers (e.g. MediaPipe's landmark numbering) survive loading.
+    first, inverse = unique_rows(keys)
+    # Unique rows come sorted by position; renumber by first appearance so
+    # vertex numbers (e.g. MediaPipe's landmark numbering) survive loading.
     order = np.argsort(first, kind="stable")
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
@@ -264,10 +295,9 @@ def clean_surface(points, triangles, name="surface", source=None, units="mm",
     triangles = triangles[~degenerate]
 
     sorted_tri = np.sort(triangles, axis=1)
-    _, unique_rows = np.unique(sorted_tri, axis=0, return_index=True)
-    unique_rows.sort()
-    duplicates = len(triangles) - len(unique_rows)
-    triangles = triangles[unique_rows]
+    kept = np.sort(unique_rows(sorted_tri)[0])
+    duplicates = len(triangles) - len(kept)
+    triangles = triangles[kept]
     if len(triangles) == 0:
         raise SurfaceError(
             f"{where}: all {n_in and len(sorted_tri) + int(degenerate.sum())} triangles are "

@@ -23,14 +23,17 @@ class FaceTopology:
 
     Attributes
     ----------
-    tri_nodes : (t, 3) int64
+    tri_nodes : (t, 3) int32 or int64
         Triangle faces, ordered outward from ``tri_owner``.
-    tri_owner, tri_neighbour : (t,) int64
+    tri_owner, tri_neighbour : (t,) int32 or int64
         Cells on either side; ``tri_neighbour`` is -1 on the boundary.
-    tri_owner_face : (t,) int64
+    tri_owner_face : (t,) int32 or int64
         Local face index (0 to 4) of the face in its owner.
     quad_nodes, quad_owner, quad_neighbour, quad_owner_face
         The same for quad faces, ``(q, 4)`` and ``(q,)``.
+
+    Indices are int32 when every node and cell number fits
+    (:func:`index_dtype`): half the memory of the largest arrays of a mesh.
     overused : int
         Faces used by more than two cells (0 in a valid mesh).
     """
@@ -52,6 +55,11 @@ class FaceTopology:
     @property
     def n_boundary(self) -> int:
         return int((self.tri_neighbour < 0).sum() + (self.quad_neighbour < 0).sum())
+
+
+def index_dtype(n_nodes: int, n_cells: int) -> type:
+    """np.int32 when node and cell numbers (and -1) fit in it, else np.int64."""
+    return np.int32 if max(n_nodes, n_cells) < 2 ** 31 - 1 else np.int64
 
 
 def _unique_faces(wedges: np.ndarray, local_faces: tuple[int, ...]):
@@ -104,4 +112,6 @@ def face_topology(wedges: np.ndarray) -> FaceTopology:
     wedges = np.asarray(wedges, dtype=np.int64)
     tri = _unique_faces(wedges, (0, 1))
     quad = _unique_faces(wedges, (2, 3, 4))
-    return FaceTopology(*tri[:4], *quad[:4], overused=tri[4] + quad[4])
+    dtype = index_dtype(int(wedges.max()) + 1 if len(wedges) else 0, len(wedges))
+    arrays = [np.asarray(a, dtype=dtype) for a in (*tri[:4], *quad[:4])]
+    return FaceTopology(*arrays, overused=tri[4] + quad[4])

@@ -243,6 +243,24 @@ def test_concave_quad_skewness_follows_verdict():
     assert_matches_vtk(points, wedges)
 
 
+@pytest.mark.parametrize("quad", [(0, 1, 4, 3), (1, 2, 5, 4), (2, 0, 3, 5)])
+def test_concave_quads_at_every_corner_follow_verdict(quad):
+    # cell_quality tests two corner normals of each quad against its normal
+    # and reads the other two off the diagonal splits: make each corner of
+    # the quad reflex in turn (one cell each) by pulling it across the
+    # diagonal of its neighbours, in the quad's plane.
+    base, _ = prism()
+    cells = []
+    for i, node in enumerate(quad):
+        points = base.copy()
+        middle = 0.5 * (base[quad[i - 1]] + base[quad[(i + 1) % 4]])
+        points[node] = middle + 0.3 * (middle - base[node])
+        cells.append(points)
+    points = np.concatenate(cells)
+    quality = assert_matches_vtk(points, np.arange(len(points)).reshape(-1, 6))
+    assert (quality.skewness > 1.0).all()
+
+
 def test_random_wedges_match_vtk_and_wedge_volumes():
     rng = np.random.default_rng(7)
     points, _ = prism()

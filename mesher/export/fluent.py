@@ -213,7 +213,7 @@ def _assign_face_sets(mesh: VolumeMesh, topo, n_tri: int) -> tuple[np.ndarray, l
     n_faces = topo.n_faces
     set_of_face = np.full(n_faces, -1, dtype=np.int64)
     owner_code = np.full(5 * mesh.n_cells, -1, dtype=np.int64)
-    owner_code[np.concatenate([topo.tri_owner, topo.quad_owner]) * 5
+    owner_code[np.concatenate([topo.tri_owner, topo.quad_owner]).astype(np.int64) * 5
                + np.concatenate([topo.tri_owner_face, topo.quad_owner_face])] = np.arange(n_faces)
     tri_keys = quad_keys = None
     names = list(mesh.face_sets)
