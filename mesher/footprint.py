@@ -10,6 +10,8 @@ edge is shared by exactly two triangles (no hanging nodes).
 
 from __future__ import annotations
 
+import functools
+
 import math
 from dataclasses import dataclass
 
@@ -41,10 +43,12 @@ class Footprint:
     triangles: np.ndarray
     triangle_size_mm: np.ndarray
 
-    @property
+    @functools.cached_property
     def xy(self) -> np.ndarray:
-        """(p, 2) float64 node positions (mm)."""
-        return self.lattice.xy(self.node_ij[:, 0], self.node_ij[:, 1])
+        """(p, 2) float64 node positions (mm), computed once (read-only)."""
+        xy = self.lattice.xy(self.node_ij[:, 0], self.node_ij[:, 1])
+        xy.setflags(write=False)
+        return xy
 
     @property
     def n_nodes(self) -> int:
@@ -64,9 +68,16 @@ class Footprint:
         return grid
 
     def triangle_areas(self) -> np.ndarray:
-        """(t,) float64 triangle areas (mm^2)."""
-        p = self.xy[self.triangles]
-        return 0.5 * ((p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0]))
+        """(t,) float64 triangle areas (mm^2), computed once (read-only)."""
+        return self._triangle_areas
+
+    @functools.cached_property
+    def _triangle_areas(self) -> np.ndarray:
+        x, y = np.ascontiguousarray(self.xy[:, 0]), np.ascontiguousarray(self.xy[:, 1])
+        a, b, c = (self.triangles[:, k] for k in range(3))
+        areas = 0.5 * ((x[b] - x[a]) * (y[c] - y[a]) - (y[b] - y[a]) * (x[c] - x[a]))
+        areas.setflags(write=False)
+        return areas
 
 
 def refinement_levels(grid_mm: float, refine_mm: float | None) -> int:

@@ -128,27 +128,37 @@ def taubin_smooth_levels(levels: np.ndarray, triangles: np.ndarray, fixed_levels
     movable = np.ones(n_levels, dtype=bool)
     movable[list(fixed_levels)] = False
     vertical = 2.0 if settings.vertical else 0.0
-    count = (lateral_count + vertical)[:, None]
+    count = lateral_count + vertical
     count[count == 0] = 1.0
-    start = z.copy()
+    # Level-major (n + 1, c) arrays: each level is one contiguous row, so the
+    # vertical neighbours and the gap test stream through memory.
+    zt = np.ascontiguousarray(z.T)
+    listened = adjacency.T.tocsr()
+    start = zt.copy()
     frozen_steps = 0
-    gap = np.maximum(settings.min_height_mm, settings.min_fraction * np.diff(z, axis=1))
+    gap = np.maximum(settings.min_height_mm, settings.min_fraction * np.diff(zt, axis=0))
 
     def laplacian(zz):
-        total = adjacency @ zz
+        total = zz @ listened  # (adjacency @ zz.T).T
         if settings.vertical:
-            total[:, 1:-1] += zz[:, :-2] + zz[:, 2:]
-            total[:, 0] += 2 * zz[:, 0]
-            total[:, -1] += 2 * zz[:, -1]
-        return total / count - zz
+            total[1:-1] += zz[:-2]
+            total[1:-1] += zz[2:]
+            total[0] += 2 * zz[0]
+            total[-1] += 2 * zz[-1]
+        total /= count
+        total -= zz
+        return total
 
     for _ in range(settings.iterations):
         for factor in (settings.lam, settings.mu):
-            step = factor * laplacian(z)
-            step[:, ~movable] = 0.0
-            trial = z + step
-            bad = (np.diff(trial, axis=1) < gap).any(axis=1)
-            trial[bad] = z[bad]
+            step = laplacian(zt)
+            step *= factor
+            step[~movable] = 0.0
+            trial = zt + step
+            bad = (np.diff(trial, axis=0) < gap).any(axis=0)
+            if bad.any():
+                trial[:, bad] = zt[:, bad]
             frozen_steps += int(bad.sum())
-            z = trial
-    return z, {"frozen_steps": frozen_steps, "max_move_mm": float(np.abs(z - start).max())}
+            zt = trial
+    z = np.ascontiguousarray(zt.T)
+    return z, {"frozen_steps": frozen_steps, "max_move_mm": float(np.abs(zt - start).max())}
