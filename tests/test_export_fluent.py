@@ -172,3 +172,32 @@ def test_hex_and_decimal_formatters_round_trip():
     values = np.concatenate([rng.uniform(-1000, 1000, (500, 3)), [[-0.0, -1e-12, 999.9999999996]]])
     text = decimal_lines(values).decode()
     np.testing.assert_allclose(np.array(text.split(), float).reshape(-1, 3), values, atol=5e-10, rtol=0)
+
+
+@pytest.mark.parametrize("magnitude", [0.5, 9.5, 99.0, 5000.0, 3e7])
+def test_decimal_formatter_aligns_every_width(magnitude):
+    """Any number of integer digits: columns line up, signs and rounding are exact."""
+    from mesher.export.fluent import decimal_lines
+
+    rng = np.random.default_rng(3)
+    values = rng.uniform(-magnitude, magnitude, (400, 3))
+    values[0] = [-magnitude, magnitude, -1e-10]
+    lines = decimal_lines(values).decode().splitlines()
+    assert len({len(line) for line in lines}) == 1
+    np.testing.assert_array_equal(np.array([line.split() for line in lines], float), np.round(values, 9))
+
+
+def test_write_in_order_keeps_the_order_and_raises():
+    import io
+
+    from mesher.export.fluent import write_in_order
+
+    out = io.BytesIO()
+    write_in_order(out, [b"a", lambda: b"b", b"c"] + [lambda i=i: b"%d" % i for i in range(20)], ahead=2)
+    assert out.getvalue() == b"abc" + b"".join(b"%d" % i for i in range(20))
+
+    def fail():
+        raise ExportError("chunk failed")
+
+    with pytest.raises(ExportError, match="chunk failed"):
+        write_in_order(io.BytesIO(), [b"a", fail, b"c"])

@@ -46,6 +46,7 @@ Zones
 
 from __future__ import annotations
 
+import functools
 import re
 from pathlib import Path
 
@@ -134,13 +135,15 @@ def decimal_lines(values: np.ndarray, decimals: int = 9) -> bytes:
 
     Each number is right-aligned in a common width (blanks before the sign), so
     the block needs no Python loop over values; ``decimals`` digits after the
-    point (9: 1e-9 mm, far below any mesh size).
+    point (9: 1e-9 mm, far below any mesh size). Digits are looked up three
+    at a time.
 
     Parameters
     ----------
     values : (r, c) float64
         Finite, with ``|value| < 1e9``.
     decimals : int
+        A multiple of 3.
 
     Returns
     -------
@@ -152,33 +155,37 @@ def decimal_lines(values: np.ndarray, decimals: int = 9) -> bytes:
         return b""
     if not np.isfinite(values).all() or np.abs(values).max() >= 1e9:
         raise ExportError("coordinates must be finite and below 1e9 mm in magnitude")
-    scale = 10 ** decimals
-    out = []
-    # Width from the rounded largest value: 999.9999999996 prints as 1000.000000000.
-    int_width = len(str(int(np.rint(np.abs(values).max() * scale)) // scale))
-    field = 1 + int_width + 1 + decimals
-    line_len = n_cols * (field + 1)
-    int_powers = 10 ** np.arange(int_width - 1, -1, -1, dtype=np.int64)
     if decimals % 3:
         raise ValueError(f"decimals must be a multiple of 3, got {decimals}")
-    frac_powers = 10 ** np.arange(decimals - 3, -1, -3, dtype=np.int64)
+    scale = 10 ** decimals
+    # Width from the rounded largest value: 999.9999999996 prints as 1000.000000000.
+    int_digits = len(str(int(np.rint(np.abs(values).max() * scale)) // scale))
+    int_triples = -(-int_digits // 3)
+    int_width = 3 * int_triples
+    field = 1 + int_width + 1 + decimals  # sign or blank, digits, point, decimals
+    line_len = n_cols * (field + 1)
+    powers = 10 ** np.arange(1, int_width + 1, dtype=np.int64)  # 10, 100, ...: digit counts by search
+    out = []
     for start in range(0, n_rows, _CHUNK_ROWS):
         chunk = values[start:start + _CHUNK_ROWS].ravel()
         scaled = np.rint(np.abs(chunk) * scale).astype(np.int64)
         whole, frac = np.divmod(scaled, scale)
         chars = np.empty((len(chunk), field + 1), dtype=np.uint8)
-        digits = (whole[:, None] // int_powers) % 10
-        n_digits = np.maximum(1, (whole[:, None] >= int_powers).sum(axis=1))
-        lead = np.arange(int_width)[None, :] < (int_width - n_digits)[:, None]
-        chars[:, 1:1 + int_width] = np.where(lead, ord(" "), digits + ord("0"))
         chars[:, 0] = ord(" ")
-        negative = (chunk < 0) & (scaled > 0)
-        sign_at = int_width - n_digits  # the blank just before the first digit
-        rows = np.flatnonzero(negative)
-        chars[rows, sign_at[rows]] = ord("-")
+        for j in range(int_triples):
+            column = 1 + 3 * j
+            chars[:, column:column + 3] = _DEC_TRIPLES[(whole // 10 ** (3 * (int_triples - 1 - j))) % 1000]
+        # Leading zeros become blanks; a minus sign takes the blank before the first digit.
+        n_digits = np.searchsorted(powers, whole, side="right") + 1
+        lead = int_width - n_digits
+        digits = chars[:, 1:1 + int_width]
+        digits[np.arange(int_width)[None, :] < lead[:, None]] = ord(" ")
+        negative = np.flatnonzero((chunk < 0) & (scaled > 0))
+        chars[negative, lead[negative]] = ord("-")
         chars[:, 1 + int_width] = ord(".")
-        triples = _DEC_TRIPLES[(frac[:, None] // frac_powers) % 1000]
-        chars[:, 2 + int_width:field] = triples.reshape(len(chunk), decimals)
+        for j in range(decimals // 3):
+            column = 2 + int_width + 3 * j
+            chars[:, column:column + 3] = _DEC_TRIPLES[(frac // 10 ** (decimals - 3 - 3 * j)) % 1000]
         chars[:, field] = ord(" ")
         block = chars.reshape(-1, line_len)
         block[:, -1] = ord("\n")
@@ -317,44 +324,76 @@ def write_fluent(mesh: VolumeMesh, path: Path) -> None:
     n_points = mesh.n_points
     id_width = _hex_width(max(n_points, n_cells))
 
-    with open(path, "wb") as out:
-        out.write(b'(0 "pentamesh layered wedge mesh, units mm")\n(2 3)\n')
-        out.write(f"(10 (0 1 {n_points:x} 0 3))\n".encode())
-        out.write(f"(10 (1 1 {n_points:x} 1 3)(\n".encode())
-        out.write(decimal_lines(np.asarray(mesh.points)))
-        out.write(b"))\n")
-        out.write(f"(12 (0 1 {n_cells:x} 0))\n".encode())
+    def face_text(faces, nodes, size, offset):
+        """The lines of some faces of one shape (``faces`` index ``nodes``)."""
+        global_faces = faces + offset
+        flip = boundary[global_faces]
+        table = np.empty((len(faces), size + 2), dtype=np.int64)
+        rows = nodes[faces] + 1
+        table[:, :size] = np.where(flip[:, None], rows[:, ::-1], rows)
+        own_id = cell_id[owner[global_faces]]
+        table[:, size] = np.where(flip, own_id, cell_id[np.maximum(neighbour[global_faces], 0)])
+        table[:, size + 1] = np.where(flip, 0, own_id)
+        return hex_lines(table, id_width, prefix=b"%d " % size)
+
+    def pieces():
+        """The file in order: bytes, or callables that format a chunk of it."""
+        nonlocal next_id
+        yield b'(0 "pentamesh layered wedge mesh, units mm")\n(2 3)\n'
+        yield f"(10 (0 1 {n_points:x} 0 3))\n".encode()
+        yield f"(10 (1 1 {n_points:x} 1 3)(\n".encode()
+        points = np.asarray(mesh.points)
+        for start in range(0, n_points, _CHUNK_ROWS):
+            yield functools.partial(decimal_lines, points[start:start + _CHUNK_ROWS])
+        yield b"))\n"
+        yield f"(12 (0 1 {n_cells:x} 0))\n".encode()
         for zone_id, lo, hi in cell_sections:
-            out.write(f"(12 ({zone_id:x} {lo:x} {hi:x} 1 6))\n".encode())
-        out.write(f"(13 (0 1 {topo.n_faces:x} 0))\n".encode())
+            yield f"(12 ({zone_id:x} {lo:x} {hi:x} 1 6))\n".encode()
+        yield f"(13 (0 1 {topo.n_faces:x} 0))\n".encode()
         face_first = 1
         for members, code, type_name, name in groups:
             zone_id = next_id
             next_id += 1
             tris = members[members < n_tri]
-            quads = members[members >= n_tri]
+            quads = members[members >= n_tri] - n_tri
             count = len(members)
-            out.write(f"(13 ({zone_id:x} {face_first:x} {face_first + count - 1:x} {code:x} 0)(\n".encode())
+            yield f"(13 ({zone_id:x} {face_first:x} {face_first + count - 1:x} {code:x} 0)(\n".encode()
             face_first += count
-            for faces, nodes, size in ((tris, topo.tri_nodes, 3), (quads - n_tri, topo.quad_nodes, 4)):
-                offset = 0 if size == 3 else n_tri
-                # A chunk of faces at a time: the table and its text stay small.
+            for faces, nodes, size, offset in ((tris, topo.tri_nodes, 3, 0), (quads, topo.quad_nodes, 4, n_tri)):
                 for start in range(0, len(faces), _CHUNK_ROWS):
-                    chunk = faces[start:start + _CHUNK_ROWS]
-                    global_faces = chunk + offset
-                    flip = boundary[global_faces]
-                    table = np.empty((len(chunk), size + 2), dtype=np.int64)
-                    rows = nodes[chunk] + 1
-                    table[:, :size] = np.where(flip[:, None], rows[:, ::-1], rows)
-                    own_id = cell_id[owner[global_faces]]
-                    table[:, size] = np.where(flip, own_id, cell_id[np.maximum(neighbour[global_faces], 0)])
-                    table[:, size + 1] = np.where(flip, 0, own_id)
-                    for text in iter_hex_lines(table, id_width, prefix=b"%d " % size):
-                        out.write(text)
-            out.write(b"))\n")
+                    yield functools.partial(face_text, faces[start:start + _CHUNK_ROWS], nodes, size, offset)
+            yield b"))\n"
             zone_entries.append((zone_id, type_name, name))
         for zone_id, type_name, name in zone_entries:
-            out.write(f"(45 ({zone_id} {type_name} {name})())\n".encode())
+            yield f"(45 ({zone_id} {type_name} {name})())\n".encode()
+
+    with open(path, "wb") as out:
+        write_in_order(out, pieces())
+
+
+def write_in_order(out, pieces, workers: int = 2, ahead: int = 3) -> None:
+    """Write a sequence of bytes and chunk formatters, formatting on threads.
+
+    Parameters
+    ----------
+    out : binary file
+    pieces : iterable of bytes or callable
+        Callables take no argument and return bytes; they run on ``workers``
+        threads (numpy's formatting work releases the GIL), at most
+        ``ahead`` of them waiting to be written, so memory stays bounded.
+    """
+    from collections import deque
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        waiting = deque()
+        for piece in pieces:
+            waiting.append(pool.submit(piece) if callable(piece) else piece)
+            while len(waiting) > ahead:
+                first = waiting.popleft()
+                out.write(first if isinstance(first, bytes) else first.result())
+        for piece in waiting:
+            out.write(piece if isinstance(piece, bytes) else piece.result())
 
 
 register_format("fluent", (".msh",), write_fluent, "Fluent mesh, ASCII, face-based, with zones", default=False)
