@@ -23,8 +23,17 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # this checkout's app, whatever is installed
 
-#: Pause between screen grabs (s): on 2 cores a tight grab loop slows llvmpipe.
-GRAB_PAUSE_S = 0.1
+#: Redraws timed in each scene (the median is the figure).
+SAMPLES = 8
+#: Quiet time before and after each timed redraw (s).
+SETTLE_S = 0.6
+#: Pause between grabs while waiting for the new frame (s): on 2 cores a tight
+#: grab loop would take the renderer's CPU.
+POLL_S = 0.01
+#: Height of the grabbed strip of the 3D view (px): a whole-view grab costs more.
+STRIP_PX = 80
+#: A redraw not seen on the screen by then counts as nan (s).
+TIMEOUT_S = 10.0
 
 
 def start_xvfb() -> subprocess.Popen | None:
@@ -63,18 +72,37 @@ def startup_seconds(runs: int = 3) -> list[float]:
     return out
 
 
-def redraw_seconds() -> dict:
-    """Frame intervals of the demo scenes, in one process.
+def _llvmpipe_cpu_s() -> float:
+    """CPU seconds so far of this process's llvmpipe threads (the software
+    rasteriser): a figure the other jobs on the machine do not change."""
+    total = 0.0
+    tick = os.sysconf("SC_CLK_TCK")
+    for tid in os.listdir("/proc/self/task"):
+        try:
+            stat = Path(f"/proc/self/task/{tid}/stat").read_text()
+        except OSError:
+            continue  # the thread ended
+        name, fields = stat[stat.index("(") + 1:stat.rindex(")")], stat[stat.rindex(")") + 2:].split()
+        if name.startswith("llvmpipe"):
+            total += (int(fields[11]) + int(fields[12])) / tick  # utime + stime
+    return total
 
-    A redraw is requested on every tick of the main loop for a few seconds
-    and the interval between successive ticks is recorded: the draw runs on
-    the main loop (Filament waits for the frame before the one it starts), so
-    with a redraw pending on each tick, the tick interval is the frame time.
-    The same with no redraw requested gives the loop's idle interval. No image
-    is read back (a render_to_image round trip is no frame time).
+
+def redraw_seconds() -> dict:
+    """Redraw times of the demo scenes, in one process.
+
+    A redraw is timed from the moment a change is posted to the main loop
+    (the camera turns a little, or a depth is typed) to the moment the 3D view
+    on the X server shows the new frame: this thread grabs a strip of the view
+    every POLL_S until it differs from the strip before the change. Filament
+    renders on its own threads, so the main loop's tick times say nothing of
+    when a frame is done; the screen does. SAMPLES redraws a scene after
+    SETTLE_S of quiet each; the median is the figure. The llvmpipe threads' CPU
+    time a redraw is printed too: it does not depend on the other jobs' load.
     """
     import numpy as np
     import open3d.visualization.gui as gui
+    from PIL import ImageGrab
 
     from app.backend import MesherBackend
     from app.controller import Controller
@@ -85,125 +113,93 @@ def redraw_seconds() -> dict:
     app = gui.Application.instance
     app.initialize()
     ctl = Controller(AppState(), MesherBackend())
-    win = MainWindow(ctl, 1500, 950)
+    win = MainWindow(ctl)
     ctl.open_demo()
     face = ctl.state.face_slot().surface
     picker = SurfacePicker(face.points, face.triangles)
     hits = [picker.cast(np.array([[x, y, 500.0]]), np.array([[0, 0, -1.0]]))[0]
             for x, y in [(0, 50), (0, 38), (0, 12), (0, -27), (0, -45), (-33, 22), (33, 22), (-42, -10), (42, -10)]]
-    ticks: list[float] = []
-    mode = {"redraw": False, "on": False}
-    original_tick = win._on_tick
-
-    hook = {"extra": None}
-
-    def on_tick():
-        original_tick()
-        if hook["extra"] is not None:
-            hook["extra"]()
-        if mode["on"]:
-            ticks.append(time.perf_counter())
-            if mode["redraw"]:
-                win.scene.force_redraw()  # the scene widget's cached image is stale
-                win.window.post_redraw()  # and the window draws again
-        return False
-
-    win.window.set_on_tick_event(on_tick)
 
     def on_main(fn):
         done = threading.Event()
         app.post_to_main_thread(win.window, lambda: (fn(), done.set()))
         done.wait(120)
 
-    def intervals(redraw: bool, seconds: float = 3.0) -> list[float]:
-        ticks.clear()
-        mode.update(redraw=redraw, on=True)
-        time.sleep(seconds)
-        mode["on"] = False
-        return list(np.diff(ticks)[1:])  # the first interval may hold a half-finished frame
+    def strip(y=None):
+        """The grab box: the 3D view's width, STRIP_PX high around window row y."""
+        f = win.scene.frame
+        y = f.y + f.height // 2 if y is None else int(y)
+        y = min(max(y, f.y + STRIP_PX // 2), f.y + f.height - STRIP_PX // 2)
+        return (f.x, y - STRIP_PX // 2, f.x + f.width, y + STRIP_PX // 2)
 
-    def visible_frames(seconds: float = 4.0) -> dict:
-        """Frames that reach the screen: the camera turns a little on every
-        tick (so every rendered frame differs) while this thread grabs the 3D
-        view from the X server as fast as it can; frame time = elapsed time /
-        changes seen. Grabs pause GRAB_PAUSE_S so as not to take the renderer's
-        CPU: frames faster than a grab and a pause read as that long."""
-        from PIL import ImageGrab
+    def grab(box):
+        return ImageGrab.grab(bbox=box, xdisplay=os.environ["DISPLAY"]).tobytes()
 
-        frame = win.scene.frame
-        box = (frame.x, frame.y, frame.x + frame.width, frame.y + frame.height)
+    def timed(change, box) -> tuple[float, float]:
+        """Seconds from posting ``change`` to the main loop to its frame on the
+        screen (nan after TIMEOUT_S), and the llvmpipe CPU seconds it took."""
+        time.sleep(SETTLE_S)
+        before = grab(box)
+        cpu = _llvmpipe_cpu_s()
+        t0 = time.perf_counter()
+        app.post_to_main_thread(win.window, change)
+        seen = float("nan")
+        while time.perf_counter() - t0 < TIMEOUT_S:
+            if grab(box) != before:
+                seen = time.perf_counter() - t0
+                break
+            time.sleep(POLL_S)
+        time.sleep(SETTLE_S)  # the frame's last rasteriser work is in its CPU time
+        return seen, _llvmpipe_cpu_s() - cpu
+
+    def turns() -> dict:
+        """SAMPLES redraws after a small turn of the camera about the scene."""
         bounds = win.scene.scene.bounding_box
         centre, radius = bounds.get_center(), 1.2 * np.linalg.norm(bounds.get_extent())
-        turn = {"angle": 0.0}
-
-        def rotate():
-            turn["angle"] += 0.02
-            a = turn["angle"]
-            win.scene.look_at(centre, centre + radius * np.array([np.sin(a), 0.0, np.cos(a)]), np.array([0.0, 1.0, 0.0]))
-            win.scene.force_redraw()
-            win.window.post_redraw()
-
-        hook["extra"] = rotate
-        time.sleep(0.5)
-        changes, grabs, last = 0, 0, None
-        t0 = time.perf_counter()
-        while time.perf_counter() - t0 < seconds:
-            image = ImageGrab.grab(bbox=box, xdisplay=os.environ["DISPLAY"]).tobytes()
-            grabs += 1
-            if last is not None and image != last:
-                changes += 1
-            last = image
-            time.sleep(GRAB_PAUSE_S)
-        elapsed = time.perf_counter() - t0
-        hook["extra"] = None
-        on_main(win.reset_camera)
-        return {"changes": changes, "grabs": grabs, "frame_s": elapsed / changes if changes else float("nan"),
-                "grab_s": elapsed / grabs}
-
-    def measure(name: str) -> None:
-        results[name + "_visible"] = visible_frames()
-        results[name + "_tick_s"] = intervals(True)
-
-    def depth_edits() -> list[float]:
-        """Depth edit (virtual surface + geometry upload, on the main loop) to the
-        end of the next frame: the edit's time plus the next tick interval."""
+        box = strip()
         out = []
-        for depth in (6.0, 7.0, 8.0, 9.0, 10.0):
-            ticks.clear()
-            mode.update(redraw=False, on=True)
-            t0 = [0.0]
+        for i in range(SAMPLES):
+            a = 0.04 * (i + 1)
 
-            def edit(d=depth):
-                t0[0] = time.perf_counter()
-                ctl.select(0)
-                ctl.set_depth(d)
+            def turn(a=a):
+                win.scene.look_at(centre, centre + radius * np.array([np.sin(a), 0.0, np.cos(a)]),
+                                  np.array([0.0, 1.0, 0.0]))
+                win.scene.force_redraw()
+                win.window.post_redraw()
 
-            on_main(edit)
-            time.sleep(1.5)
-            mode["on"] = False
-            after = [t for t in ticks if t > t0[0]]
-            out.append(after[1] - t0[0] if len(after) > 1 else float("nan"))
-        return out
+            out.append(timed(turn, box))
+        on_main(win.reset_camera)
+        return {"s": [t for t, _ in out], "cpu_s": [c for _, c in out]}
+
+    def depth_edits() -> dict:
+        """A typed depth: virtual surface, geometry upload and frame, to the screen."""
+        index = 2  # End of nasal, near the middle of the view
+        on_main(lambda: ctl.select(index))
+        box = strip(win.landmark_pixels()[index][1])
+        out = [timed(lambda d=d: ctl.set_depth(d), box) for d in 4.0 + np.arange(SAMPLES)]
+        return {"s": [t for t, _ in out], "cpu_s": [c for _, c in out]}
 
     results: dict = {}
 
     def driver():
         try:
             time.sleep(3.0)
-            results["idle_tick_s"] = intervals(False)
-            measure("demo")
+            results["demo"] = turns()
             on_main(lambda: [ctl.place(h) for h in hits])
             time.sleep(2.0)  # the virtual surface's first frame compiles its material
-            measure("virtual")
-            results["depth_edit_s"] = depth_edits()
+            results["virtual"] = turns()
+            results["depth_edit"] = depth_edits()
             on_main(ctl.generate)
             ctl.wait(300)
             time.sleep(3.0)
             results["mesh_cells"] = ctl.state.mesh_result.mesh.n_cells
-            measure("mesh")
+            results["mesh"] = turns()
             on_main(lambda: ctl.set_cut(0.5))
             time.sleep(2.0)
-            measure("cut")
+            results["cut"] = turns()
+            f = win.scene.frame
+            results["view_px"] = [f.width, f.height]
+            results["window_px"] = [win.window.content_rect.width, win.window.content_rect.height]
         finally:
             app.post_to_main_thread(win.window, app.quit)
 
@@ -217,8 +213,8 @@ def _summary(values) -> str:
 
     v = np.asarray(values, float)
     if len(v) == 0:
-        return "no frames"
-    return f"median {np.median(v):.3f}, p90 {np.percentile(v, 90):.3f}, max {v.max():.3f} ({len(v)} frames)"
+        return "no samples"
+    return f"median {np.nanmedian(v):.3f}, min {np.nanmin(v):.3f}, max {np.nanmax(v):.3f} ({len(v)} samples)"
 
 
 def main() -> int:
@@ -237,16 +233,13 @@ def main() -> int:
             print("redraw run failed:\n" + out.stderr[-2000:])
             return 1
         r = json.loads(lines[-1])
-        print(f"main loop idle tick interval (s): {_summary(r['idle_tick_s'])}")
+        print(f"window {r['window_px'][0]}x{r['window_px'][1]}, 3D view {r['view_px'][0]}x{r['view_px'][1]} px")
         scenes = [("demo", "demo at start: face and frame axes"), ("virtual", "9 landmarks + virtual surface"),
+                  ("depth_edit", "a typed depth -> virtual surface on the screen"),
                   ("mesh", f"tissue mesh of {r['mesh_cells']} wedges with edges"), ("cut", "that mesh cut at half")]
-        print("redraw of each scene (s), budget 0.5 s:")
+        print("redraw: change posted -> new frame on the screen (s), budget 0.5 s:")
         for key, what in scenes:
-            v = r[key + "_visible"]
-            print(f"  {what}:\n    frames reaching the screen (camera turning every tick): {v['frame_s']:.3f} s per frame "
-                  f"({v['changes']} changes in {v['grabs']} grabs of {v['grab_s']:.3f} s)"
-                  f"\n    main-loop tick with a redraw pending (main-thread cost): {_summary(r[key + '_tick_s'])}")
-        print(f"depth edit -> virtual surface -> end of next loop tick (s): {_summary(r['depth_edit_s'])}")
+            print(f"  {what}: {_summary(r[key]['s'])}\n    llvmpipe CPU a redraw (s): {_summary(r[key]['cpu_s'])}")
         print(f"load average during the run: {' '.join(f'{x:.2f}' for x in os.getloadavg())} ({os.cpu_count()} cores)")
     finally:
         if xvfb is not None:

@@ -2,8 +2,11 @@
 
 For each grid size (2, 1 and 0.5 mm, 5 layers) a fresh process reads both
 files, meshes and writes a VTU; it prints wedges, seconds per stage and the
-peak resident memory. The paper's figure to beat: 378,400 wedges in 161.22 s
-(MATLAB, Core 2 Duo). Run: ``python benchmarks/bench_mesh.py [--repeat N]``.
+peak resident memory. "Work" runs from reading the files to the written VTU
+(with its quality cell data); the interpreter and library imports (numpy,
+scipy, meshio, mesher) are start-up and shown apart. The paper's figure to
+beat: 378,400 wedges in 161.22 s (MATLAB, Core 2 Duo). Run:
+``python benchmarks/bench_mesh.py [--repeat N]``.
 """
 
 from __future__ import annotations
@@ -26,6 +29,8 @@ def one_run(grid_mm: float, layers: int, out_dir: str) -> dict:
     import time
 
     start = time.perf_counter()
+    import meshio  # noqa: F401  (library start-up, imported lazily by the reader)
+
     from mesher.export import write_mesh
     from mesher.levels import UniformCount
     from mesher.pipeline import MeshSettings, mesh_two_surfaces
