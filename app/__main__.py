@@ -13,13 +13,15 @@ import os
 import sys
 import time
 
+from . import DEFAULT_SIZE
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pentamesh-gui", description=__doc__.splitlines()[0])
     parser.add_argument("inputs", nargs="*", help="a session (.json) or one or two surface files")
     parser.add_argument("--units", default="mm", choices=("mm", "cm", "m"), help="units of the surface files")
     parser.add_argument("--mode", choices=("two_surfaces", "landmarks"), help="start in this mode")
-    parser.add_argument("--size", default="1500x950", help="window size in pixels, WIDTHxHEIGHT")
+    parser.add_argument("--size", default="{}x{}".format(*DEFAULT_SIZE), help="window size in pixels, WIDTHxHEIGHT")
     return parser
 
 
@@ -30,7 +32,7 @@ def main(argv=None) -> int:
     try:
         width, height = (int(v) for v in args.size.lower().split("x"))
     except ValueError:
-        parser.error(f"--size {args.size!r}: expected WIDTHxHEIGHT, e.g. 1500x950")
+        parser.error(f"--size {args.size!r}: expected WIDTHxHEIGHT, e.g. 1280x800")
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         print("pentamesh-gui: error: no display (DISPLAY is not set); run it on a desktop, "
               "or headless under `xvfb-run -a python3 -m app`", file=sys.stderr)

@@ -27,7 +27,9 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 OUT = REPO / "docs" / "images"
 sys.path.insert(0, str(REPO))  # this checkout's app and mesher, whatever is installed
-WIDTH, HEIGHT = 1500, 950
+from app import DEFAULT_SIZE  # noqa: E402
+
+WIDTH, HEIGHT = DEFAULT_SIZE
 #: Where the template's landmarks lie on the demo face, in xy (mm; +x is the
 #: subject's left): placed by a ray straight down onto the surface.
 PLACES_XY = {

@@ -3,6 +3,11 @@
 Only ``open3d.t.geometry`` is used: under the software renderer a legacy
 ``open3d.geometry.TriangleMesh`` drew about 40 times slower (DESIGN.md).
 No ``gui`` import here, so the builders are testable without a window.
+
+Opaque meshes carry their lighting in their vertex colours (:func:`shade`) and
+are drawn with Filament's unlit shader: under llvmpipe the lit shader (PBR,
+image-based light, five texture reads a pixel) cost about as much again as
+the rest of a frame (benchmarks/bench_gui.py).
 """
 
 from __future__ import annotations
@@ -16,8 +21,70 @@ def _tensor(array, dtype):
     return o3d.core.Tensor(np.ascontiguousarray(array, dtype=dtype))
 
 
+#: Direction the baked light travels in (world axes): from the front, above and
+#: to the right of a face looking down +z, as the scene's sun light.
+LIGHT_DIRECTION = np.array([0.3, -0.5, -0.8]) / np.linalg.norm([0.3, -0.5, -0.8])
+#: Share of a colour that is lit from all sides (the rest follows the light).
+AMBIENT = 0.35
+
+
+def vertex_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(n, 3) unit normals: the area-weighted mean of the triangles' normals at
+    each vertex (zero for a vertex in no triangle)."""
+    p = np.asarray(points, float)
+    t = np.asarray(triangles, np.int64).reshape(-1, 3)
+    face = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    normals = np.zeros_like(p)
+    for k in range(3):
+        for axis in range(3):
+            normals[:, axis] += np.bincount(t[:, k], weights=face[:, axis], minlength=len(p))
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
+
+
+def shade(colours: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Colours lit by :data:`LIGHT_DIRECTION`, as the unlit shader should show them.
+
+    Two-sided (``|n . l|``): surfaces are open and seen from either side.
+
+    Parameters
+    ----------
+    colours : (k, 3) or (3,) float in [0, 1]
+    normals : (k, 3) float, unit
+    """
+    lambert = np.abs(np.asarray(normals, float) @ LIGHT_DIRECTION)
+    return np.asarray(colours, float) * (AMBIENT + (1.0 - AMBIENT) * lambert)[:, None]
+
+
+def shaded_mesh(points: np.ndarray, triangles: np.ndarray, colours, normals=None):
+    """A tensor mesh for the unlit shader, its lighting baked into its colours.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+        mm.
+    triangles : (m, 3) int
+    colours : (3,) or (n, 3) float in [0, 1]
+        One colour, or one per vertex.
+    normals : (n, 3) float, optional
+        Unit vertex normals; by default :func:`vertex_normals`.
+    """
+    import open3d as o3d
+
+    colours = np.asarray(colours, float)
+    if colours.ndim == 1:
+        colours = np.broadcast_to(colours, (len(points), 3))
+    normals = vertex_normals(points, triangles) if normals is None else normals
+    mesh = o3d.t.geometry.TriangleMesh()
+    mesh.vertex.positions = _tensor(points, np.float32)
+    mesh.triangle.indices = _tensor(triangles, np.int32)
+    mesh.vertex.colors = _tensor(shade(colours, normals), np.float32)
+    return mesh
+
+
 def triangle_mesh(points: np.ndarray, triangles: np.ndarray, colours=None):
-    """A lit tensor triangle mesh.
+    """A tensor triangle mesh with normals, for a lit shader (the see-through
+    skin: Open3D 0.20's unlit transparent shader crashes the renderer).
 
     Parameters
     ----------
@@ -42,7 +109,8 @@ def triangle_mesh(points: np.ndarray, triangles: np.ndarray, colours=None):
 
 
 def flat_triangle_mesh(points: np.ndarray, triangles: np.ndarray, face_colours: np.ndarray):
-    """A tensor mesh with one colour per triangle (vertices unshared).
+    """A flat-shaded mesh for the unlit shader: one colour per triangle,
+    lit by the triangle's own normal (vertices unshared).
 
     Parameters
     ----------
@@ -51,7 +119,9 @@ def flat_triangle_mesh(points: np.ndarray, triangles: np.ndarray, face_colours: 
     face_colours : (m, 3) float in [0, 1]
     """
     corners = points[triangles].reshape(-1, 3)
-    return triangle_mesh(corners, np.arange(len(corners)).reshape(-1, 3), np.repeat(face_colours, 3, axis=0))
+    flat = np.arange(len(corners)).reshape(-1, 3)
+    # Unshared corners: each vertex normal is its one triangle's normal.
+    return shaded_mesh(corners, flat, np.repeat(face_colours, 3, axis=0))
 
 
 def line_set(points: np.ndarray, lines: np.ndarray, colours) -> object:
@@ -66,6 +136,12 @@ def line_set(points: np.ndarray, lines: np.ndarray, colours) -> object:
         colours = np.broadcast_to(colours, (len(lines), 3))
     ls.line.colors = _tensor(colours, np.float32)
     return ls
+
+
+def triangle_edges(triangles: np.ndarray) -> np.ndarray:
+    """(e, 2) unique node pairs of the triangles' edges."""
+    t = np.asarray(triangles, np.int64).reshape(-1, 3)
+    return np.unique(np.sort(np.vstack([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1), axis=0)
 
 
 def frame_axes(origin, rotation, length_mm: float):
@@ -90,7 +166,7 @@ _SPHERE = _icosphere()
 
 
 def markers(centres: np.ndarray, radius_mm: float, colours: np.ndarray):
-    """Small spheres, all in one tensor mesh (one draw call).
+    """Small spheres, all in one tensor mesh for the unlit shader (one draw call).
 
     Parameters
     ----------
@@ -102,7 +178,7 @@ def markers(centres: np.ndarray, radius_mm: float, colours: np.ndarray):
     points = (centres[:, None, :] + radius_mm * v[None]).reshape(-1, 3)
     tris = (f[None] + len(v) * np.arange(len(centres))[:, None, None]).reshape(-1, 3)
     cols = np.repeat(np.asarray(colours, float).reshape(-1, 3), len(v), axis=0)
-    return triangle_mesh(points, tris, cols)
+    return shaded_mesh(points, tris, cols, np.tile(v, (len(centres), 1)))
 
 
 def boundary_faces(wedges: np.ndarray, keep: np.ndarray | None = None):

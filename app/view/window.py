@@ -15,6 +15,7 @@ import numpy as np
 import open3d.visualization.gui as gui
 import open3d.visualization.rendering as rendering
 
+from .. import DEFAULT_SIZE
 from ..picking import SurfacePicker, nearest_on_screen, project_points, view_direction
 from ..state import MODES, write_json_atomic
 from . import geometry as geo
@@ -24,8 +25,10 @@ from .report import quality_table
 
 #: Skin a little darker than life, so that white landmark names read on it.
 SURFACE_COLOURS = {"surface1": (0.62, 0.45, 0.36), "surface2": (0.35, 0.45, 0.7)}
-#: The skin is see-through while a virtual surface (which lies under it) is shown.
-SKIN_OPACITY_OVER_VIRTUAL = 0.4
+#: The skin shows as its edges while what lies under it (the virtual surface, the
+#: mesh) is shown, in its colour darkened by this factor, so that the colours
+#: under it still read.
+SKIN_WIRE_SHADE = 0.6
 PANEL_WIDTH_EM = 25
 #: Point size of the quality table's monospace font.
 MONO_POINTS = 15
@@ -39,9 +42,11 @@ STALE_COLOUR_KEEP = 0.3
 CLICK_SLOP_PX = 4
 #: A press this close (px) to a placed landmark in pick mode drags it.
 DRAG_RADIUS_PX = 10
+#: Opaque meshes: lighting baked into the colours (geometry.shade).
+UNLIT = "defaultUnlit"
 
 
-def _material(shader="defaultLit", colour=(1.0, 1.0, 1.0, 1.0), line_width=None):
+def _material(shader=UNLIT, colour=(1.0, 1.0, 1.0, 1.0), line_width=None):
     m = rendering.MaterialRecord()
     m.shader = shader
     m.base_color = colour
@@ -61,7 +66,7 @@ class MainWindow:
         Window size in pixels.
     """
 
-    def __init__(self, controller, width: int = 1500, height: int = 950):
+    def __init__(self, controller, width: int = DEFAULT_SIZE[0], height: int = DEFAULT_SIZE[1]):
         self.app = gui.Application.instance
         self.controller = controller
         controller.view = self
@@ -78,6 +83,8 @@ class MainWindow:
             # true colours (those of the legend); it also drops the
             # anti-aliasing and ambient-occlusion passes from software frames.
             self.scene.scene.view.set_post_processing(False)
+            # Filament's default 4x MSAA doubled llvmpipe's time a frame.
+            self.scene.scene.view.set_sample_count(1)
         self.scene.set_on_mouse(self._on_mouse)
         self.panel = Panel(self.em, self, controller)
         self.window.add_child(self.scene)
@@ -150,14 +157,16 @@ class MainWindow:
             scene.add_geometry(name, geometry, material)
 
     def _sync_surfaces(self, state) -> None:
+        meshed = state.mesh_result is not None and state.show_mesh
+        over = state.document.mode == "landmarks" and state.show_virtual and state.virtual is not None
         for role in ("surface1", "surface2"):
             slot = state.surfaces.get(role)
             shown = slot is not None and slot.visible and (role == "surface1" or state.document.mode == "two_surfaces")
             opacity = slot.opacity if slot is not None else 1.0
-            over = state.document.mode == "landmarks" and state.show_virtual and state.virtual is not None
-            if role == "surface1" and over or state.mesh_result is not None and state.show_mesh:
-                opacity = min(opacity, SKIN_OPACITY_OVER_VIRTUAL)
-            token = (slot and slot.surface, shown, opacity)
+            # A surface over what lies under it shows as its edges: a see-through
+            # (blended, lit) surface took llvmpipe as long as the rest of the frame.
+            wire = role == "surface1" and over or meshed
+            token = (slot and slot.surface, shown, opacity, wire)
             if not self._changed(role, token):
                 continue
             if not shown:
@@ -165,11 +174,15 @@ class MainWindow:
                 continue
             s = slot.surface
             colour = SURFACE_COLOURS[role]
-            if opacity < 1.0:
-                material = _material("defaultLitTransparency", (1.0, 1.0, 1.0, opacity))
+            if wire:
+                wire_colour = SKIN_WIRE_SHADE * np.asarray(colour)
+                self._put(role, geo.line_set(s.points, geo.triangle_edges(s.triangles), wire_colour),
+                          _material("unlitLine", line_width=1))
+            elif opacity < 1.0:
+                self._put(role, geo.triangle_mesh(s.points, s.triangles, colour),
+                          _material("defaultLitTransparency", (1.0, 1.0, 1.0, opacity)))
             else:
-                material = _material()
-            self._put(role, geo.triangle_mesh(s.points, s.triangles, colour), material)
+                self._put(role, geo.shaded_mesh(s.points, s.triangles, colour), _material(UNLIT))
 
     def _sync_landmarks(self, state) -> None:
         # Landmarks sit on the face: hidden with it.
@@ -190,7 +203,7 @@ class MainWindow:
         radius = 0.012 * slot.surface.size_mm if slot else 2.0
         centres = np.array([lm.point for _, lm in placed])
         colours = np.array([(1.0, 0.85, 0.1) if i == state.selected else (0.9, 0.15, 0.2) for i, _ in placed])
-        self._put("landmarks", geo.markers(centres, radius, colours), _material())
+        self._put("landmarks", geo.markers(centres, radius, colours), _material(UNLIT))
         for i, lm in placed:
             label = self.scene.add_3d_label(np.asarray(lm.point) + radius * 1.5, lm.name)
             label.color = gui.Color(1.0, 0.85, 0.0) if i == state.selected else gui.Color(1.0, 1.0, 1.0)
@@ -221,8 +234,8 @@ class MainWindow:
         thickness = np.asarray(v.thickness_mm, float)
         lo, hi = float(np.nanmin(thickness)), float(np.nanmax(thickness))
         surf = v.surface
-        self._put("virtual", geo.triangle_mesh(surf.points, surf.triangles, colour_map(thickness, lo, hi)),
-                  _material())
+        self._put("virtual", geo.shaded_mesh(surf.points, surf.triangles, colour_map(thickness, lo, hi)),
+                  _material(UNLIT))
         legend.show("virtual surface: thickness", lo, hi, " mm")
 
     def _sync_mesh(self, state) -> None:
@@ -248,7 +261,7 @@ class MainWindow:
         cell_colours = colour_map(values, lo, hi)
         if stale:
             cell_colours = STALE_COLOUR_KEEP * cell_colours + (1.0 - STALE_COLOUR_KEEP) * 0.45
-        self._put("mesh", geo.flat_triangle_mesh(mesh.points, tris, cell_colours[cells]), _material())
+        self._put("mesh", geo.flat_triangle_mesh(mesh.points, tris, cell_colours[cells]), _material(UNLIT))
         self._put("mesh_edges", geo.line_set(mesh.points, edges, geo.edge_colours(cell_colours[edge_cells])),
                   _material("unlitLine", line_width=1))
         legend.show(title + (" (out of date)" if stale else ""), lo, hi, unit)
@@ -363,7 +376,8 @@ class MainWindow:
         z, y = np.asarray(state.document.frame.rotation[2]), np.asarray(state.document.frame.rotation[1])
         self.scene.look_at(target, target + 3.0 * spread * z, y)
         self.scene.center_of_rotation = target
-        self._put("worst", geo.markers(centres, 1.2, np.tile([1.0, 0.1, 0.6], (len(centres), 1))), _material())
+        self._put("worst", geo.markers(centres, 1.2, np.tile([1.0, 0.1, 0.6], (len(centres), 1))),
+                  _material(UNLIT))
         metric = self.controller.worst_metric()
         state.status = (f"worst {len(worst)} cells by {metric} (pink): cell {worst[0]['cell']} "
                         f"= {worst[0]['value']:.3g}")
@@ -452,7 +466,7 @@ class MainWindow:
                 self._drag = (self._drag[0], hit)
                 face = state.face_slot().surface
                 self._put("drag", geo.markers(hit.point[None], 0.012 * face.size_mm, np.array([[0.2, 0.9, 1.0]])),
-                          _material())
+                          _material(UNLIT))
                 self.scene.force_redraw()
             return consumed
         elif event.type == gui.MouseEvent.Type.BUTTON_UP and self._drag is not None:
@@ -503,6 +517,9 @@ class MainWindow:
         self.window.show_dialog(dlg)
 
     def dialog_open_surface(self) -> None:
+        # No drag and drop: Open3D 0.20's Python gui.Window does not expose the
+        # C++ Window::OnDragDropped (only O3DVisualizer, a window of its own,
+        # handles drops), so files are opened here or on the command line.
         self._file_dialog(gui.FileDialog.OPEN, "Open surface",
                           [(".stl .obj .ply .off .vtk .vtu", "Surfaces"), ("", "All files")],
                           lambda p: self.controller.open_surface(p))
