@@ -54,6 +54,8 @@ def run_one(grid: float, export: str, quality: bool) -> dict:
     start = time.perf_counter()
     import meshio  # noqa: F401  (library start-up, imported lazily by the reader)
 
+    import mesher.quality  # noqa: F401  (imported lazily by the VTU export)
+
     from mesher.export import write_mesh
     from mesher.stack import mesh_cfd, paper_settings
     from mesher.surface import read_surfaces

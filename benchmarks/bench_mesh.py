@@ -31,6 +31,8 @@ def one_run(grid_mm: float, layers: int, out_dir: str) -> dict:
     start = time.perf_counter()
     import meshio  # noqa: F401  (library start-up, imported lazily by the reader)
 
+    import mesher.quality  # noqa: F401  (imported lazily by the VTU export)
+
     from mesher.export import write_mesh
     from mesher.levels import UniformCount
     from mesher.pipeline import MeshSettings, mesh_two_surfaces

@@ -44,12 +44,12 @@ Ids are 1-based, elements numbered zone by zone.
 from __future__ import annotations
 
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 from ..volume import VolumeMesh
 from . import register_format
+from .xml_text import quoted
 
 #: The FEBio input format version written.
 FEBIO_SPEC_VERSION = "4.0"
@@ -94,7 +94,7 @@ def febio_text(mesh: VolumeMesh) -> str:
     zones = [(z, name) for z, name in enumerate(mesh.zone_names) if (mesh.cell_zone == z).any()]
     for number, (_, name) in enumerate(zones, start=1):
         parts.append(
-            f'    <material id="{number}" name={quoteattr(_material_name(name))} type="neo-Hookean">\n'
+            f'    <material id="{number}" name={quoted(_material_name(name))} type="neo-Hookean">\n'
             "      <density>1e-09</density>\n      <E>1</E>\n      <v>0.45</v>\n    </material>\n"
         )
     parts.append("  </Material>\n  <Mesh>\n")
@@ -107,18 +107,18 @@ def febio_text(mesh: VolumeMesh) -> str:
     element_id = _element_ids(mesh)
     for zone, name in zones:
         members = np.flatnonzero(mesh.cell_zone == zone)
-        parts.append(f'    <Elements type="penta6" name={quoteattr(name)}>\n')
+        parts.append(f'    <Elements type="penta6" name={quoted(name)}>\n')
         parts.append(_id_rows("elem", element_id[members], mesh.wedges[members] + 1))
         parts.append("    </Elements>\n")
     for name in mesh.face_sets:
         if len(mesh.face_sets[name]) == 0:
             continue
-        parts.append(f"    <NodeSet name={quoteattr(name)}>\n{_id_list(mesh.node_set(name) + 1)}\n    </NodeSet>\n")
+        parts.append(f"    <NodeSet name={quoted(name)}>\n{_id_list(mesh.node_set(name) + 1)}\n    </NodeSet>\n")
     for name in mesh.face_sets:
         tris, quads = mesh.face_nodes(name)
         if len(tris) + len(quads) == 0:
             continue
-        parts.append(f"    <Surface name={quoteattr(name)}>\n")
+        parts.append(f"    <Surface name={quoted(name)}>\n")
         parts.append(_id_rows("tri3", np.arange(1, len(tris) + 1), tris + 1))
         parts.append(_id_rows("quad4", np.arange(len(tris) + 1, len(tris) + len(quads) + 1), quads + 1))
         parts.append("    </Surface>\n")
@@ -126,7 +126,7 @@ def febio_text(mesh: VolumeMesh) -> str:
         parts.append(f'    <ElementSet name="all_elements">\n{_id_list(np.arange(1, mesh.n_cells + 1))}\n    </ElementSet>\n')
     parts.append("  </Mesh>\n  <MeshDomains>\n")
     for _, name in zones:
-        parts.append(f"    <SolidDomain name={quoteattr(name)} mat={quoteattr(_material_name(name))}/>\n")
+        parts.append(f"    <SolidDomain name={quoted(name)} mat={quoted(_material_name(name))}/>\n")
     parts.append("  </MeshDomains>\n</febio_spec>\n")
     return "".join(parts)
 

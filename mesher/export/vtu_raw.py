@@ -14,9 +14,9 @@ byte count as a UInt64 followed by its bytes, little-endian.
 from __future__ import annotations
 
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
-
 import numpy as np
+
+from .xml_text import quoted
 
 #: VTK type names of the numpy dtypes written.
 _VTK_TYPES = {
@@ -74,7 +74,7 @@ def write_vtu_raw(path: Path, points: np.ndarray, cells: np.ndarray, cell_type: 
     for name, array, components in arrays + cell_arrays + data_arrays:
         # Scalars leave NumberOfComponents out: meshio reads an explicit 1 as (k, 1).
         count = f' NumberOfComponents="{components}"' if components > 1 else ""
-        tags.append(f'<DataArray type="{_VTK_TYPES[array.dtype]}" Name={quoteattr(name)}{count} '
+        tags.append(f'<DataArray type="{_VTK_TYPES[array.dtype]}" Name={quoted(name)}{count} '
                     f'format="appended" offset="{offset}"/>')
         offset += 8 + array.nbytes
     n_point_tags, n_cell_tags = len(arrays), len(cell_arrays)
