@@ -27,6 +27,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     started = time.monotonic()
+    from mesher.resources import prefer_small_pages
+
+    prefer_small_pages()  # before open3d and the mesher import numpy
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

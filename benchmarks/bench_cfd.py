@@ -13,9 +13,12 @@ own) and prints one JSON line; this script gathers them into a table.
   under the respirator, 38 layers): load both STL files, mesh, write Fluent
   ``.msh`` and ``.vtu`` (with quality cell data), end to end; then the quality
   report beside the paper's Fluent figures.
-* **Scaling**: the same preset on finer grids (grid g, refine g / 2), meshing
-  and the Fluent export timed; the next size is skipped when the bytes per
-  wedge measured so far predict a peak above ``--max-gib``.
+* **Scaling**: the paper's case refined by a factor s in every direction
+  (:func:`refined_paper_settings`: cells 4 / s and 2 / s mm, s times the
+  layers, boundary layers s times thinner), so the cells keep their shapes
+  and the wedges grow like s^3; meshing and the Fluent export are timed
+  apart. The next size is skipped when the bytes per wedge measured so far
+  predict a peak above ``--max-gib``.
 
 The paper: 378,400 wedges in 161.22 s (MATLAB, Core 2 Duo); max skewness 0.945,
 squish 0.975, aspect ratio 342 (Fluent).
@@ -39,8 +42,24 @@ DATA = ROOT.parent / "shared" / "data"
 HEAD = DATA / "headforms" / "niosh_medium_20k.stl"
 MASK = DATA / "respirators" / "invert_m_on_niosh_medium.stl"
 
-#: Grids of the scaling run (mm); wedges grow like 1 / grid^2.
-SCALING_GRIDS = (4.0, 2.0, 1.0, 0.8, 0.7)
+#: Refinement factors of the scaling run; wedges grow like factor^3.
+SCALING_FACTORS = (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
+
+
+def refined_paper_settings(factor: float):
+    """The paper preset refined ``factor`` times in x, y and z (1: the paper's case)."""
+    from mesher.levels import Graded
+    from mesher.stack import paper_settings
+
+    if factor == 1.0:
+        return paper_settings()
+    paper = paper_settings()
+    outside = paper.outside_layers
+    return paper_settings(
+        grid_mm=paper.grid_mm / factor, refine_mm=paper.refine_mm / factor, min_layer_mm=paper.min_layer_mm / factor,
+        gap_layers=round(paper.gap_layers * factor), wall_layers=max(1, round(paper.wall_layers * factor)),
+        outside_layers=Graded(outside.first_mm / factor, outside.growth, round(outside.n * factor), outside.side,
+                              round(outside.n_graded * factor)))
 
 
 def _peak_rss_bytes() -> int:
@@ -49,8 +68,11 @@ def _peak_rss_bytes() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
-def run_one(grid: float, export: str, quality: bool) -> dict:
+def run_one(factor: float, export: str, quality: bool) -> dict:
     """One case in this process; returns the figures."""
+    from mesher.resources import prefer_small_pages
+
+    prefer_small_pages()  # as the command line does, before numpy is imported
     start = time.perf_counter()
     import meshio  # noqa: F401  (library start-up, imported lazily by the reader)
 
@@ -65,14 +87,17 @@ def run_one(grid: float, export: str, quality: bool) -> dict:
     head, mask = read_surfaces([HEAD, MASK])
     load_s = time.perf_counter() - t
     t = time.perf_counter()
-    result = mesh_cfd(head, mask, paper_settings(grid_mm=grid, refine_mm=grid / 2))
+    settings = refined_paper_settings(factor)
+    result = mesh_cfd(head, mask, settings)
     mesh_s = time.perf_counter() - t
-    out = {"grid_mm": grid, "refine_mm": grid / 2, "wedges": result.mesh.n_cells, "nodes": result.mesh.n_points,
+    mesh_peak = _peak_rss_bytes()
+    out = {"factor": factor, "grid_mm": settings.grid_mm, "refine_mm": settings.refine_mm, "wedges": result.mesh.n_cells, "nodes": result.mesh.n_points,
            "imports_s": imports_s, "load_s": load_s, "mesh_s": mesh_s, "stages_s": result.report["seconds"],
            "repair_rounds": result.report["openfoam_checks"]["repair_rounds"],
            "rejected_mm2": result.report["areas_mm2"]["rejected_by_checks"],
            "rejected_under_respirator_mm2": result.report["areas_mm2"]["rejected_under_respirator"],
-           "zone_cells": result.report["counts"]["zone_cells"]}
+           "zone_cells": result.report["counts"]["zone_cells"], "layers": result.report["counts"]["layers"],
+           "mesh_peak_rss_bytes": mesh_peak}
     with tempfile.TemporaryDirectory() as folder:
         for fmt, name in (("fluent", "mesh.msh"), ("vtu", "mesh.vtu")):
             if fmt == "vtu" and export != "all":
@@ -96,16 +121,16 @@ def run_one(grid: float, export: str, quality: bool) -> dict:
     return out
 
 
-def _child(grid: float, export: str, quality: bool, timeout: float) -> dict | None:
-    args = [sys.executable, __file__, "--one", str(grid), "--export", export] + (["--quality"] if quality else [])
+def _child(factor: float, export: str, quality: bool, timeout: float) -> dict | None:
+    args = [sys.executable, __file__, "--one", str(factor), "--export", export] + (["--quality"] if quality else [])
     t = time.perf_counter()
     try:
         done = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
-        print(f"  grid {grid} mm: timed out after {timeout:.0f} s")
+        print(f"  factor {factor}: timed out after {timeout:.0f} s")
         return None
     if done.returncode != 0:
-        print(f"  grid {grid} mm failed:\n{done.stderr[-2000:]}")
+        print(f"  factor {factor} failed:\n{done.stderr[-2000:]}")
         return None
     result = json.loads(done.stdout.strip().splitlines()[-1])
     result["process_s"] = time.perf_counter() - t
@@ -127,7 +152,7 @@ def main(argv=None) -> int:
         return 0
 
     print(f"pentamesh CFD benchmark on {os.cpu_count()} cores; data {DATA}")
-    paper = _child(4.0, "all", True, args.timeout)
+    paper = _child(1.0, "all", True, args.timeout)
     if paper is None:
         return 1
     stages = ", ".join(f"{k} {v:.3f}" for k, v in paper["stages_s"].items())
@@ -148,31 +173,30 @@ def main(argv=None) -> int:
     if args.paper:
         return 0
 
-    print("\nscaling (mesh + Fluent export; each size in its own process)")
-    print(f"{'grid mm':>8}{'wedges':>13}{'mesh s':>9}{'fluent s':>10}{'total s':>9}{'peak MiB':>10}{'B/wedge':>9}{'rounds':>7}")
+    print("\nscaling: the paper's case refined s times in x, y and z; each size in its own process")
+    print(f"{'s':>5}{'grid mm':>8}{'layers':>7}{'wedges':>12}{'mesh s':>8}{'s/Mwedge':>9}{'mesh MiB':>9}{'B/wedge':>8}"
+          f"{'fluent s':>9}{'peak MiB':>9}{'B/wedge':>8}{'rounds':>7}")
     rows = [paper]
-    # Peak = start-up (imports, surfaces) + marginal bytes per wedge, from the last two sizes.
-    bytes_per_wedge = paper["peak_rss_bytes"] / paper["wedges"]
-    for grid in SCALING_GRIDS:
-        predicted = paper["wedges"] * (4.0 / grid) ** 2
+    for factor in SCALING_FACTORS:
+        last = rows[-1]
+        predicted = last["wedges"] * (factor / last["factor"]) ** 3
         if predicted > args.max_wedges:
             break
-        last = rows[-1]
-        peak = last["peak_rss_bytes"] + (predicted - last["wedges"]) * bytes_per_wedge
+        # Peak: the last size's, plus its bytes per wedge for the added wedges.
+        peak = last["peak_rss_bytes"] / last["wedges"] * predicted
         if peak > args.max_gib * 2**30:
-            print(f"{grid:>8.2f}  skipped: {predicted:,.0f} wedges, {bytes_per_wedge:.0f} B/wedge marginal predicts "
-                  f"{peak / 2**30:.1f} GiB > {args.max_gib:g} GiB")
+            print(f"{factor:>5g}  skipped: about {predicted:,.0f} wedges would need about {peak / 2**30:.1f} GiB "
+                  f"> --max-gib {args.max_gib:g}")
             break
-        row = paper if grid == 4.0 else _child(grid, "fluent", False, args.timeout)
+        row = paper if factor == 1.0 else _child(factor, "fluent", False, args.timeout)
         if row is None:
             break
-        if row is not rows[-1] and row["wedges"] > rows[-1]["wedges"]:
-            bytes_per_wedge = (row["peak_rss_bytes"] - rows[-1]["peak_rss_bytes"]) / (row["wedges"] - rows[-1]["wedges"])
+        if row is not paper:
             rows.append(row)
-        total = row["mesh_s"] + row["fluent_s"]
-        print(f"{grid:>8.2f}{row['wedges']:>13,}{row['mesh_s']:>9.2f}{row['fluent_s']:>10.2f}{total:>9.2f}"
-              f"{row['peak_rss_bytes'] / 2**20:>10.0f}{row['peak_rss_bytes'] / row['wedges']:>9.0f}"
-              f"{row['repair_rounds']:>7}")
+        print(f"{factor:>5g}{row['grid_mm']:>8.3g}{row['layers']:>7}{row['wedges']:>12,}{row['mesh_s']:>8.2f}"
+              f"{row['mesh_s'] / row['wedges'] * 1e6:>9.2f}{row['mesh_peak_rss_bytes'] / 2**20:>9.0f}"
+              f"{row['mesh_peak_rss_bytes'] / row['wedges']:>8.0f}{row['fluent_s']:>9.2f}"
+              f"{row['peak_rss_bytes'] / 2**20:>9.0f}{row['peak_rss_bytes'] / row['wedges']:>8.0f}{row['repair_rounds']:>7}")
     return 0
 
 

@@ -28,6 +28,9 @@ def one_run(grid_mm: float, layers: int, out_dir: str) -> dict:
     import resource
     import time
 
+    from mesher.resources import prefer_small_pages
+
+    prefer_small_pages()  # as the command line does, before numpy is imported
     start = time.perf_counter()
     import meshio  # noqa: F401  (library start-up, imported lazily by the reader)
 

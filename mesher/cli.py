@@ -50,7 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     """Run the command line; returns the exit status (0 ok, 2 bad input)."""
     from .errors import MesherError
+    from .resources import prefer_small_pages
 
+    prefer_small_pages()  # before the commands import numpy
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import os
+import sys
+
 from .errors import ParameterError
 
-#: Bytes held per wedge through meshing and export (nodes, wedges, faces, report),
-#: measured on the NIOSH case with benchmarks/bench_mesh.py, rounded up.
-BYTES_PER_WEDGE = 400
+#: Bytes held per wedge through meshing and VTU export with quality data (nodes,
+#: wedges, faces, metrics, report): peak RSS over wedges on the NIOSH case,
+#: 5 layers (benchmarks/bench_mesh.py: 705 MB for 1.12 M wedges), rounded up.
+BYTES_PER_WEDGE = 700
 #: Bytes per wedge of the multi-zone CFD mesh (mesher.stack) through meshing
-#: and Fluent export: the growth of peak RSS between 1.07 M and 2.11 M wedges
-#: on the NIOSH head with the Invert mask (benchmarks/bench_cfd.py: 920 and
-#: 2117 MiB), rounded up.
-CFD_BYTES_PER_WEDGE = 1250
+#: and Fluent export: peak RSS over wedges of the paper's case refined 3 and
+#: 3.5 times (benchmarks/bench_cfd.py: 1681 MiB for 3.53 M and 2664 MiB for
+#: 5.62 M wedges, 497 bytes each), rounded up.
+CFD_BYTES_PER_WEDGE = 600
 #: Bytes per lattice node during ray casting and column selection.
 BYTES_PER_LATTICE_NODE = 200
 
@@ -36,3 +40,24 @@ def check_memory(n_bytes: float, what: str) -> None:
             f"{what} needs about {n_bytes / 1024 ** 3:.1f} GiB of memory but "
             f"{available / 1024 ** 3:.1f} GiB are available; use a coarser grid or fewer layers"
         )
+
+
+def prefer_small_pages() -> None:
+    """Ask numpy not to back new arrays with transparent huge pages.
+
+    numpy advises the kernel to use 2 MB pages for large arrays. On virtual
+    machines a huge-page fault can be slow: here the first 400 MB of new
+    arrays took 1.4 s with the advice and 0.2 s without, and the three-zone
+    mesh of 3.5 M wedges took 17 s instead of 13. The command line and the
+    application call this before numpy is imported (numpy reads
+    ``NUMPY_MADVISE_HUGEPAGE`` once, on import); a value the user has set wins.
+    """
+    if "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+        return
+    os.environ["NUMPY_MADVISE_HUGEPAGE"] = "0"
+    numpy = sys.modules.get("numpy")
+    if numpy is not None:
+        # Already imported: numpy's own switch (what the variable sets on import).
+        switch = getattr(getattr(getattr(numpy, "_core", None), "multiarray", None), "_set_madvise_hugepage", None)
+        if switch is not None:
+            switch(False)

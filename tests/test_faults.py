@@ -424,3 +424,24 @@ def test_memory_estimate_is_stated_in_gib():
         check_memory(2 * available, "a test request")
     assert f"{2 * available / 1024 ** 3:.1f} GiB" in str(caught.value)
     check_memory(0.5 * available, "a request that fits")  # no error
+
+
+@pytest.mark.parametrize("preset, expected", [(None, "False"), ("1", "True")])
+def test_small_pages_before_numpy_unless_the_user_chose(preset, expected):
+    """The command line turns numpy's huge-page advice off; a user's own setting wins."""
+    env = {k: v for k, v in os.environ.items() if k != "NUMPY_MADVISE_HUGEPAGE"}
+    if preset is not None:
+        env["NUMPY_MADVISE_HUGEPAGE"] = preset
+    code = ("from mesher.resources import prefer_small_pages; prefer_small_pages(); import numpy; "
+            "print(numpy._core.multiarray._get_madvise_hugepage())")
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == expected
+
+
+def test_small_pages_after_numpy_uses_the_switch():
+    env = {k: v for k, v in os.environ.items() if k != "NUMPY_MADVISE_HUGEPAGE"}
+    code = ("import numpy; assert numpy._core.multiarray._get_madvise_hugepage(); "
+            "from mesher.resources import prefer_small_pages; prefer_small_pages(); "
+            "print(numpy._core.multiarray._get_madvise_hugepage())")
+    done = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "False"
