@@ -226,44 +226,65 @@ def foam_face_checks(points: np.ndarray, wedges: np.ndarray, topology: FaceTopol
 
 @dataclass(frozen=True)
 class FoamCellWorst:
-    """Worst figure of each cell's faces (0 for cells whose faces were not checked).
+    """Worst figure of the faces of each cell, or of each group of cells.
 
     Attributes
     ----------
-    skewness : (k,) float64
-    non_orthogonality_deg : (k,) float64
+    skewness : (g,) float64
+    non_orthogonality_deg : (g,) float64
+        0 where no face was checked.
     """
 
     skewness: np.ndarray
     non_orthogonality_deg: np.ndarray
 
     def bad_cells(self, max_skewness=FOAM_MAX_SKEWNESS, max_non_orth=FOAM_MAX_NON_ORTHOGONALITY_DEG) -> np.ndarray:
-        """Sorted cells next to a face that checkMesh would reject."""
+        """Sorted cells (or groups) next to a face that checkMesh would reject."""
         return np.flatnonzero((self.skewness > max_skewness) | (self.non_orthogonality_deg > max_non_orth))
 
 
+def _fold_max(target: np.ndarray, index: np.ndarray, values: np.ndarray) -> None:
+    """``target[index] = max(target[index], values)``, runs of equal indices first reduced.
+
+    Neighbouring faces of a layered mesh mostly belong to the same column, so
+    reducing each run before the scatter makes ``np.maximum.at`` (which holds
+    the GIL and scatters one value at a time) dozens of times shorter.
+    """
+    if len(index) == 0:
+        return
+    starts = np.flatnonzero(np.concatenate(([True], index[1:] != index[:-1])))
+    np.maximum.at(target, index[starts], np.maximum.reduceat(values, starts))
+
+
 def foam_cell_worst(points: np.ndarray, wedges: np.ndarray, topology: FaceTopology | None = None,
-                    cells: np.ndarray | None = None) -> FoamCellWorst:
+                    cells: np.ndarray | None = None, groups: np.ndarray | None = None,
+                    n_groups: int | None = None) -> FoamCellWorst:
     """The worst OpenFOAM face figures around each cell, without keeping per-face arrays.
 
     Equal to reducing :func:`foam_face_checks` over both sides of every
     face, in a fraction of its memory: each block of faces is folded into the
-    per-cell maxima as soon as it is computed.
+    maxima as soon as it is computed.
 
     Parameters
     ----------
     cells : (k,) bool, optional
         Check only the faces of these cells (both sides of each face are
         still updated); by default every face.
+    groups : (k,) int, optional
+        Fold into groups of cells (e.g. the base triangle of each cell)
+        instead of cells; ``n_groups`` of them.
     """
-    skew = np.zeros(len(wedges))
-    non_orth = np.zeros(len(wedges))
+    size = len(wedges) if groups is None else int(n_groups)
+    skew = np.zeros(size)
+    non_orth = np.zeros(size)
 
     def fold(own, nei, block_skew, block_non_orth):
         inner = nei >= 0
-        for target, values in ((skew, block_skew), (non_orth, block_non_orth)):
-            np.maximum.at(target, own, values)
-            np.maximum.at(target, nei[inner], values[inner])
+        for side, keep in ((own, None), (nei, inner)):
+            side = side if keep is None else side[keep]
+            index = side if groups is None else groups[side]
+            _fold_max(skew, index, block_skew if keep is None else block_skew[keep])
+            _fold_max(non_orth, index, block_non_orth if keep is None else block_non_orth[keep])
 
     _run_face_blocks(points, wedges, topology or face_topology(wedges), cells, fold)
     return FoamCellWorst(skew, non_orth)

@@ -242,11 +242,12 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     worst = {name: np.zeros(len(tri)) for name in ("foam_skewness", "foam_non_orthogonality_deg", *fluent)}
 
     def judge_faces(built, rows, cells):
-        """Record the worst face figures per base triangle; return the cells next to a rejected face."""
-        around = foam_cell_worst(built.local_points, built.wedges, built.topology, cells)
-        cell_tri = rows[built.cell_column]
-        np.maximum.at(worst["foam_skewness"], cell_tri, around.skewness)
-        np.maximum.at(worst["foam_non_orthogonality_deg"], cell_tri, around.non_orthogonality_deg)
+        """Record the worst face figures per base triangle; return the triangles next to a rejected face."""
+        around = foam_cell_worst(built.local_points, built.wedges, built.topology, cells,
+                                 groups=rows[built.cell_column], n_groups=len(tri))
+        np.maximum(worst["foam_skewness"], around.skewness, out=worst["foam_skewness"])
+        np.maximum(worst["foam_non_orthogonality_deg"], around.non_orthogonality_deg,
+                   out=worst["foam_non_orthogonality_deg"])
         return around.bad_cells(limits.foam_skewness, limits.foam_non_orthogonality_deg)
 
     # Round 0: the whole mesh. Fluent's metrics depend on the cell alone and
@@ -265,8 +266,7 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
             bad[suspects[metrics[name] > limit]] = True
     # OpenFOAM's face checks see every face in the first round: a face
     # between two regular cells can still be skewed (seen on the NIOSH pair).
-    bad[judge_faces(first, rows, None)] = True
-    bad_tri = rows[np.unique(first.cell_column[bad])]
+    bad_tri = np.union1d(rows[np.unique(first.cell_column[bad])], judge_faces(first, rows, None))
     if not enabled or len(bad_tri) == 0:
         return RepairResult(first, active, rejected, dropped, n_pieces, 0, worst, judged)
     # Later builds need only the column heights of the first: let its cells go.
@@ -296,6 +296,5 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
         local = build(region, first)
         local_rows = np.flatnonzero(region)
         cells = recheck[local_rows][local.cell_column]
-        bad_cells = judge_faces(local, local_rows, cells)
-        bad_tri = local_rows[np.unique(local.cell_column[bad_cells])]
+        bad_tri = judge_faces(local, local_rows, cells)
     return RepairResult(build(active, first), active, rejected, dropped, n_pieces, attempt, worst, judged)
