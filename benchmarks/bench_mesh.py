@@ -75,19 +75,21 @@ def main() -> None:
     print("paper: 378,400 wedges in 161.22 s (MATLAB, Core 2 Duo 2.14 GHz)")
     header = f"{'grid':>6} {'wedges':>9} {'load':>6} {'rays':>6} {'build':>6} {'export':>6} {'work s':>7} {'peak MB':>8}"
     print(header)
-    with tempfile.TemporaryDirectory() as out_dir:
-        for grid in args.grids:
-            runs = []
-            for _ in range(args.repeat):
+    for grid in args.grids:
+        runs = []
+        for _ in range(args.repeat):
+            # A new folder per run: the VTU is a new file, not a replacement of the last run's.
+            with tempfile.TemporaryDirectory() as out_dir:
                 proc = subprocess.run([sys.executable, __file__, "--layers", str(args.layers), "--child", str(grid), out_dir],
                                       capture_output=True, text=True, check=True)
-                runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
-            best = min(runs, key=lambda r: r["work_s"])
-            s = best["stages_s"]
-            build = sum(v for k, v in s.items() if k not in ("load", "rays", "export"))
-            print(f"{grid:>6g} {best['wedges']:>9,} {s['load']:>6.3f} {s['rays']:>6.3f} {build:>6.3f} "
-                  f"{s['export']:>6.3f} {best['work_s']:>7.3f} {best['peak_rss_mb']:>8.0f}")
-            print("       stages: " + ", ".join(f"{k} {v:.3f}" for k, v in s.items()))
+            runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+        best = min(runs, key=lambda r: r["work_s"])
+        s = best["stages_s"]
+        build = sum(v for k, v in s.items() if k not in ("load", "rays", "export"))
+        median = sorted(r["work_s"] for r in runs)[len(runs) // 2]
+        print(f"{grid:>6g} {best['wedges']:>9,} {s['load']:>6.3f} {s['rays']:>6.3f} {build:>6.3f} "
+              f"{s['export']:>6.3f} {best['work_s']:>7.3f} {best['peak_rss_mb']:>8.0f}   (median of {len(runs)}: {median:.3f} s)")
+        print("       stages: " + ", ".join(f"{k} {v:.3f}" for k, v in s.items()))
 
 
 if __name__ == "__main__":
