@@ -243,17 +243,24 @@ class FoamCellWorst:
         return np.flatnonzero((self.skewness > max_skewness) | (self.non_orthogonality_deg > max_non_orth))
 
 
-def _fold_max(target: np.ndarray, index: np.ndarray, values: np.ndarray) -> None:
-    """``target[index] = max(target[index], values)``, runs of equal indices first reduced.
+def _fold_max(targets, index: np.ndarray, values) -> None:
+    """``target[index] = max(target[index], value)`` for pairs of targets and values.
 
-    Neighbouring faces of a layered mesh mostly belong to the same column, so
-    reducing each run before the scatter makes ``np.maximum.at`` (which holds
-    the GIL and scatters one value at a time) dozens of times shorter.
+    Runs of equal indices are reduced first: neighbouring faces of a layered
+    mesh mostly belong to the same column, so the scatter (``np.maximum.at``,
+    one value at a time under the GIL) gets up to as many times shorter as
+    there are layers.
     """
     if len(index) == 0:
         return
     starts = np.flatnonzero(np.concatenate(([True], index[1:] != index[:-1])))
-    np.maximum.at(target, index[starts], np.maximum.reduceat(values, starts))
+    if len(starts) < len(index):
+        at = index[starts]
+        for target, value in zip(targets, values):
+            np.maximum.at(target, at, np.maximum.reduceat(value, starts))
+    else:
+        for target, value in zip(targets, values):
+            np.maximum.at(target, index, value)
 
 
 def foam_cell_worst(points: np.ndarray, wedges: np.ndarray, topology: FaceTopology | None = None,
@@ -279,12 +286,13 @@ def foam_cell_worst(points: np.ndarray, wedges: np.ndarray, topology: FaceTopolo
     non_orth = np.zeros(size)
 
     def fold(own, nei, block_skew, block_non_orth):
-        inner = nei >= 0
-        for side, keep in ((own, None), (nei, inner)):
-            side = side if keep is None else side[keep]
-            index = side if groups is None else groups[side]
-            _fold_max(skew, index, block_skew if keep is None else block_skew[keep])
-            _fold_max(non_orth, index, block_non_orth if keep is None else block_non_orth[keep])
+        own_index = own if groups is None else groups[own]
+        _fold_max((skew, non_orth), own_index, (block_skew, block_non_orth))
+        # The neighbour side, where it is another cell (or group) than the owner's.
+        other = nei >= 0
+        nei_index = nei if groups is None else groups[np.maximum(nei, 0)]
+        other &= nei_index != own_index
+        _fold_max((skew, non_orth), nei_index[other], (block_skew[other], block_non_orth[other]))
 
     _run_face_blocks(points, wedges, topology or face_topology(wedges), cells, fold)
     return FoamCellWorst(skew, non_orth)
