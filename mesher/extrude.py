@@ -27,7 +27,8 @@ class ExtrudedMesh:
     ----------
     points : (p * (n + 1), 3) float64
         Node positions (mm, local frame).
-    wedges : (t * n, 6) int64
+    wedges : (t * n, 6) int32 or int64
+        int32 when the node numbers fit (:func:`mesher.topology.index_dtype`).
     cell_layer : (t * n,) int32
     cell_column : (t * n,) int64
         Base triangle of each wedge.
@@ -69,11 +70,18 @@ def extrude_columns(xy: np.ndarray, triangles: np.ndarray, levels: np.ndarray,
     points[:, 1] = np.repeat(xy[:, 1], n_levels)
     points[:, 2] = levels.ravel()
 
-    base = triangles.astype(np.int64) * n_levels  # (t, 3)
-    layer = np.arange(n, dtype=np.int64)
-    bottom = base[:, None, :] + layer[None, :, None]  # (t, n, 3)
-    wedges = np.concatenate([bottom, bottom + 1], axis=2).reshape(-1, 6)
     t = len(triangles)
+    # Node numbers in the narrowest type that holds them: the builds of a
+    # large mesh keep half the bytes (VolumeMesh makes them int64 at the end).
+    from .topology import index_dtype
+
+    dtype = index_dtype(n_cols * n_levels, t * n)
+    base = triangles.astype(dtype) * dtype(n_levels)  # (t, 3)
+    layer = np.arange(n, dtype=dtype)
+    wedges = np.empty((t, n, 6), dtype=dtype)
+    np.add(base[:, None, :], layer[None, :, None], out=wedges[:, :, :3])
+    np.add(wedges[:, :, :3], dtype(1), out=wedges[:, :, 3:])
+    wedges = wedges.reshape(-1, 6)
     cell_layer = np.tile(layer.astype(np.int32), t)
     cell_column = np.repeat(np.arange(t, dtype=np.int64), n)
 

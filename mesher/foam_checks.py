@@ -177,20 +177,24 @@ def _run_face_blocks(points, wedges, topology: FaceTopology, cells, consume) -> 
     # Centroids of the cells the faces touch, indexed by cell id (component-first).
     cc_t = np.zeros((3, len(wedges)))
     if cells is None:
-        needed = np.arange(len(wedges))
+        needed = None  # every cell, in order: blocks are slices
     else:
         touched = np.zeros(len(wedges), dtype=bool)
         for _, own, nei in groups:
             touched[own] = True
             touched[nei[nei >= 0]] = True
         needed = np.flatnonzero(touched)
+    n_needed = len(wedges) if needed is None else len(needed)
+
+    def rows(start):
+        return slice(start, start + BLOCK_FACES) if needed is None else needed[start:start + BLOCK_FACES]
+
     jobs = [(nodes[start:start + BLOCK_FACES], own[start:start + BLOCK_FACES], nei[start:start + BLOCK_FACES])
             for nodes, own, nei in groups for start in range(0, len(nodes), BLOCK_FACES)]
     with ThreadPoolExecutor(max_workers=2) as pool:
-        for start, centres in zip(range(0, len(needed), BLOCK_FACES),
-                                  pool.map(lambda s: _wedge_centroids_t(points_t, wedges[needed[s:s + BLOCK_FACES]]),
-                                           range(0, len(needed), BLOCK_FACES))):
-            cc_t[:, needed[start:start + BLOCK_FACES]] = centres
+        starts = range(0, n_needed, BLOCK_FACES)
+        for start, centres in zip(starts, pool.map(lambda s: _wedge_centroids_t(points_t, wedges[rows(s)]), starts)):
+            cc_t[:, rows(start)] = centres
         # Two blocks in flight at most: results are consumed as they come.
         pending = []
         for job in jobs:

@@ -33,6 +33,7 @@ import numpy as np
 
 from .errors import NoVolumeError
 from .foam_checks import FOAM_MAX_NON_ORTHOGONALITY_DEG, FOAM_MAX_SKEWNESS, foam_cell_worst
+from .topology import index_dtype
 from .tolerances import (REGULAR_MAX_HEIGHT_CELLS, REGULAR_MAX_SLOPE, REGULAR_MIN_HEIGHT_CELLS,
                          REPAIR_MAX_FOAM_SKEWNESS, REPAIR_MAX_ROUNDS)
 
@@ -243,8 +244,10 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
 
     def judge_faces(built, rows, cells):
         """Record the worst face figures per base triangle; return the triangles next to a rejected face."""
+        # Base triangle of each cell, in the narrowest index type.
+        cell_tri = rows.astype(index_dtype(len(tri), 0))[built.cell_column]
         around = foam_cell_worst(built.local_points, built.wedges, built.topology, cells,
-                                 groups=rows[built.cell_column], n_groups=len(tri))
+                                 groups=cell_tri, n_groups=len(tri))
         np.maximum(worst["foam_skewness"], around.skewness, out=worst["foam_skewness"])
         np.maximum(worst["foam_non_orthogonality_deg"], around.non_orthogonality_deg,
                    out=worst["foam_non_orthogonality_deg"])
