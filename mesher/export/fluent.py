@@ -104,16 +104,12 @@ def hex_lines(values: np.ndarray, width: int, prefix: bytes = b"") -> bytes:
     bytes
         ``r`` lines, each ending in ``\n``.
     """
-    return b"".join(iter_hex_lines(values, width, prefix))
-
-
-def iter_hex_lines(values: np.ndarray, width: int, prefix: bytes = b""):
-    """:func:`hex_lines` in pieces of at most ``_CHUNK_ROWS`` lines (bounded memory)."""
     values = np.asarray(values)
     n_rows, n_cols = values.shape
     n_bytes = width // 2
     field = width + 1
     lead = len(prefix)
+    out = []
     for start in range(0, n_rows, _CHUNK_ROWS):
         chunk = values[start:start + _CHUNK_ROWS].astype(np.int64, copy=False)
         rows = len(chunk)
@@ -127,7 +123,8 @@ def iter_hex_lines(values: np.ndarray, width: int, prefix: bytes = b""):
         body[:, :, :width] = pairs.view(np.uint8).reshape(rows, n_cols, width)
         body[:, :, width] = ord(" ")
         body[:, -1, width] = ord("\n")
-        yield block.tobytes()
+        out.append(block.tobytes())
+    return b"".join(out)
 
 
 def decimal_lines(values: np.ndarray, decimals: int = 9) -> bytes:
