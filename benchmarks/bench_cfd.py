@@ -77,6 +77,9 @@ def run_one(factor: float, export: str, quality: bool) -> dict:
     import meshio  # noqa: F401  (library start-up, imported lazily by the reader)
 
     import mesher.quality  # noqa: F401  (imported lazily by the VTU export)
+    from mesher.export import format_for
+
+    format_for("mesh.msh")  # the command line checks the output format before reading (loads the writers)
 
     from mesher.export import write_mesh
     from mesher.stack import mesh_cfd, paper_settings

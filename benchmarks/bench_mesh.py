@@ -35,6 +35,9 @@ def one_run(grid_mm: float, layers: int, out_dir: str) -> dict:
     import meshio  # noqa: F401  (library start-up, imported lazily by the reader)
 
     import mesher.quality  # noqa: F401  (imported lazily by the VTU export)
+    from mesher.export import format_for
+
+    format_for("bench.vtu")  # the command line checks the output format before reading (loads the writers)
 
     from mesher.export import write_mesh
     from mesher.levels import UniformCount
