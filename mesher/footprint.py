@@ -19,6 +19,7 @@ import numpy as np
 
 from .edges import edge_incidence
 from .errors import ParameterError
+from .indexing import unique_bounded
 from .project import Lattice, cast_z_rays
 
 
@@ -227,9 +228,9 @@ def build_footprint(lattice_coarse: Lattice, refine_levels: int = 0, coarse_refi
     tri_ij = np.concatenate(tri_parts).astype(np.int64)  # (t, 3, 2)
     sizes = np.concatenate(size_parts) * fine.spacing_mm
     keys = tri_ij[:, :, 0] * fine.shape[1] + tri_ij[:, :, 1]
-    unique_keys, inverse = np.unique(keys.ravel(), return_inverse=True)
+    unique_keys, inverse = unique_bounded(keys, fine.n_nodes)
     node_ij = np.column_stack([unique_keys // fine.shape[1], unique_keys % fine.shape[1]])
-    triangles = inverse.reshape(-1, 3).astype(np.int64)
+    triangles = inverse.astype(np.int64)
     return Footprint(fine, node_ij.astype(np.int64), triangles, sizes.astype(np.float64))
 
 

@@ -19,6 +19,7 @@ from .errors import MesherError, NoVolumeError, ParameterError
 from .extrude import column_face_topology, column_wedge_volumes, extrude_columns
 from .footprint import Footprint, refinement_levels, segment_k, triangle_components
 from .frame import Frame, frame_from_axis, identity_frame, oriented_toward, pca_frame
+from .indexing import unique_bounded
 from .levels import Graded, UniformCount, UniformSpacing, column_levels
 from .project import cast_z_rays_each, close_shell_seams, surface_orientation
 from .repair import RepairLimits, repair_columns
@@ -430,8 +431,7 @@ def _build_columns(footprint, columns, active, rule, smoothing, settings, previo
     that already passed the checks.
     """
     tri = footprint.triangles
-    used_nodes, local_tri = np.unique(tri[active], return_inverse=True)
-    local_tri = local_tri.reshape(-1, 3)
+    used_nodes, local_tri = unique_bounded(tri[active], footprint.n_nodes)
     z1, z2 = columns.z1[used_nodes], columns.z2[used_nodes]
     if previous is not None:
         rows = np.searchsorted(previous.used_nodes, used_nodes)

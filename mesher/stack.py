@@ -68,6 +68,7 @@ from .errors import MesherError, NoVolumeError, ParameterError
 from .extrude import EDGE_TO_FACE, column_face_topology, column_wedge_volumes, extrude_columns
 from .footprint import Footprint, refinement_levels, segment_k, triangle_components
 from .frame import Frame
+from .indexing import unique_bounded
 from .levels import Graded, UniformCount, UniformSpacing, column_levels
 from .stages import StageClock
 from .pipeline import dual_areas, keep_pieces, resolve_frame, surface_summary, triangle_slopes
@@ -751,8 +752,7 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
     stay do not move.
     """
     tri = footprint.triangles
-    columns, local_tri = np.unique(tri[active], return_inverse=True)
-    local_tri = local_tri.reshape(-1, 3)
+    columns, local_tri = unique_bounded(tri[active], footprint.n_nodes)
     xy = footprint.xy[columns]
     walls = Walls(*(getattr(walls_all, name)[columns] for name in
                     ("bottom", "top", "present", "contact", "n_walls", "merged", "malformed", "widened")))
