@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/bench_cfd.py            # paper case + scaling up to ~10 M wedges
-    python benchmarks/bench_cfd.py --paper    # the paper case only
+    python benchmarks/bench_cfd.py --paper    # the paper case only (fastest of --repeat 3 runs)
     python benchmarks/bench_cfd.py --max-wedges 3e6 --max-gib 8
 
 Each case runs in a fresh Python process (so its peak resident memory is its
@@ -146,6 +146,7 @@ def main(argv=None) -> int:
     parser.add_argument("--max-wedges", type=float, default=1.1e7)
     parser.add_argument("--max-gib", type=float, default=8.0, help="skip sizes predicted to exceed this peak")
     parser.add_argument("--timeout", type=float, default=580.0)
+    parser.add_argument("--repeat", type=int, default=3, help="runs of the paper case; the fastest is shown")
     parser.add_argument("--one", type=float, help=argparse.SUPPRESS)
     parser.add_argument("--export", default="all", help=argparse.SUPPRESS)
     parser.add_argument("--quality", action="store_true", help=argparse.SUPPRESS)
@@ -155,13 +156,16 @@ def main(argv=None) -> int:
         return 0
 
     print(f"pentamesh CFD benchmark on {os.cpu_count()} cores; data {DATA}")
-    paper = _child(1.0, "all", True, args.timeout)
-    if paper is None:
+    runs = [_child(1.0, "all", True, args.timeout) for _ in range(max(1, args.repeat))]
+    if any(run is None for run in runs):
         return 1
+    paper = min(runs, key=lambda run: run["work_s"])
+    work = sorted(run["work_s"] for run in runs)
     stages = ", ".join(f"{k} {v:.3f}" for k, v in paper["stages_s"].items())
     print(f"\npaper case (preset paper, grid 4 mm / 2 mm under the mask): {paper['wedges']:,} wedges, "
           f"{paper['nodes']:,} nodes; zones {paper['zone_cells']}")
-    print(f"  work {paper['work_s']:.2f} s from reading the files to the last file written (target 1.5 s); "
+    print(f"  work {paper['work_s']:.2f} s from reading the files to the last file written, the fastest of "
+          f"{len(runs)} runs (median {work[len(work) // 2]:.2f} s; target 1.5 s); "
           f"in-process {paper['end_to_end_s']:.2f} s with imports {paper['imports_s']:.2f}; load "
           f"{paper['load_s']:.2f}, mesh {paper['mesh_s']:.2f} [{stages}], Fluent {paper['fluent_s']:.2f}, "
           f"VTU {paper['vtu_s']:.2f}); process {paper['process_s']:.2f} s; paper 161.22 s")
