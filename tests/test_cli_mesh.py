@@ -106,6 +106,10 @@ def test_report_json_content(capsys, tmp_path, planes):
     assert [i["source"] for i in report["inputs"]] == [str(p) for p in planes]
     assert report["inputs"][0]["vertices"] == 25 and report["inputs"][0]["closed"] is False
     assert report["column_counts"]["valid"] == 121
+    # The report carries the quality section (issue 3): right prisms of 2 mm^3 each.
+    quality = report["quality"]
+    assert quality["cells"] == counts["wedges"] and quality["nonpositive_volume"] == 0
+    assert quality["metrics"]["volume"]["min"] == pytest.approx(2.0) == quality["metrics"]["volume"]["max"]
     # The mesh file agrees with the report, and the names are the sets in the .inp.
     text = out_file.read_text()
     assert len(re.findall(r"^\d+, ", text.split("*ELEMENT")[1].split("*")[0], re.MULTILINE)) == counts["wedges"]
