@@ -70,22 +70,15 @@ def _peak_rss_bytes() -> int:
 
 def run_one(factor: float, export: str, quality: bool) -> dict:
     """One case in this process; returns the figures."""
-    from mesher.resources import prefer_small_pages
+    from _startup import command_line_startup
 
-    prefer_small_pages()  # as the command line does, before numpy is imported
+    startup = command_line_startup("mesh.msh")
     start = time.perf_counter()
-    import meshio  # noqa: F401  (library start-up, imported lazily by the reader)
-
-    import mesher.quality  # noqa: F401  (imported lazily by the VTU export)
-    from mesher.export import format_for
-
-    format_for("mesh.msh")  # the command line checks the output format before reading (loads the writers)
-
     from mesher.export import write_mesh
-    from mesher.stack import mesh_cfd, paper_settings
+    from mesher.stack import mesh_cfd
     from mesher.surface import read_surfaces
 
-    imports_s = time.perf_counter() - start
+    imports_s = startup + time.perf_counter() - start
     t = time.perf_counter()
     head, mask = read_surfaces([HEAD, MASK])
     load_s = time.perf_counter() - t
@@ -110,7 +103,7 @@ def run_one(factor: float, export: str, quality: bool) -> dict:
             out[f"{fmt}_s"] = time.perf_counter() - t
             out[f"{fmt}_bytes"] = (Path(folder) / name).stat().st_size
         # The work: reading the files to the last file written (not the clean-up of the temporary folder).
-        out["end_to_end_s"] = time.perf_counter() - start
+        out["end_to_end_s"] = startup + time.perf_counter() - start
         out["work_s"] = out["end_to_end_s"] - imports_s
     if quality:
         from mesher.quality_report import format_quality_summary, quality_report

@@ -28,23 +28,16 @@ def one_run(grid_mm: float, layers: int, out_dir: str) -> dict:
     import resource
     import time
 
-    from mesher.resources import prefer_small_pages
+    from _startup import command_line_startup
 
-    prefer_small_pages()  # as the command line does, before numpy is imported
+    startup = command_line_startup("bench.vtu")
     start = time.perf_counter()
-    import meshio  # noqa: F401  (library start-up, imported lazily by the reader)
-
-    import mesher.quality  # noqa: F401  (imported lazily by the VTU export)
-    from mesher.export import format_for
-
-    format_for("bench.vtu")  # the command line checks the output format before reading (loads the writers)
-
     from mesher.export import write_mesh
     from mesher.levels import UniformCount
     from mesher.pipeline import MeshSettings, mesh_two_surfaces
     from mesher.surface import read_surfaces
 
-    imports = time.perf_counter() - start
+    imports = startup + time.perf_counter() - start
     t0 = time.perf_counter()
     head, mask = read_surfaces([HEAD, MASK])
     load = time.perf_counter() - t0

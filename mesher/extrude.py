@@ -13,7 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .edges import triangle_edge_keys
 from .footprint import boundary_edges
+from .indexing import index_dtype
+from .topology import FaceTopology
 
 #: Local wedge face (see mesher.volume) on each base-triangle edge 0-1, 1-2, 2-0.
 EDGE_TO_FACE = np.array([2, 3, 4], dtype=np.int64)
@@ -28,7 +31,7 @@ class ExtrudedMesh:
     points : (p * (n + 1), 3) float64
         Node positions (mm, local frame).
     wedges : (t * n, 6) int32 or int64
-        int32 when the node numbers fit (:func:`mesher.topology.index_dtype`).
+        int32 when the node numbers fit (:func:`mesher.indexing.index_dtype`).
     cell_layer : (t * n,) int32
     cell_column : (t * n,) int64
         Base triangle of each wedge.
@@ -73,8 +76,6 @@ def extrude_columns(xy: np.ndarray, triangles: np.ndarray, levels: np.ndarray,
     t = len(triangles)
     # Node numbers in the narrowest type that holds them: the builds of a
     # large mesh keep half the bytes (VolumeMesh makes them int64 at the end).
-    from .topology import index_dtype
-
     dtype = index_dtype(n_cols * n_levels, t * n)
     base = triangles.astype(dtype) * dtype(n_levels)  # (t, 3)
     layer = np.arange(n, dtype=dtype)
@@ -138,9 +139,6 @@ def column_face_topology(wedges: np.ndarray, triangles: np.ndarray, n_layers: in
     -------
     FaceTopology
     """
-    from .edges import triangle_edge_keys
-    from .topology import FaceTopology, index_dtype
-
     n = n_layers
     t = len(triangles)
     k = t * n

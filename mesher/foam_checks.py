@@ -16,6 +16,7 @@ import numpy as np
 
 from . import vec3
 from .topology import FaceTopology, face_topology
+from .volume import WEDGE_TETRAHEDRA
 
 #: checkMesh calls a face highly skewed above this value.
 FOAM_MAX_SKEWNESS = 4.0
@@ -23,17 +24,15 @@ FOAM_MAX_SKEWNESS = 4.0
 FOAM_MAX_NON_ORTHOGONALITY_DEG = 90.0
 
 
-def wedge_centroids(points: np.ndarray, wedges: np.ndarray) -> np.ndarray:
-    """(k, 3) float64: volume centroids of wedges (three-tetrahedron split)."""
-    return _wedge_centroids_t(np.ascontiguousarray(points.T), wedges).T
-
-
 def _wedge_centroids_t(points_t: np.ndarray, wedges: np.ndarray) -> np.ndarray:
-    """(3, k) float64: :func:`wedge_centroids`, component-first."""
+    """(3, k) float64: volume centroids of wedges (the tetrahedra of :data:`mesher.volume.WEDGE_TETRAHEDRA`).
+
+    ``points_t`` (3, n) holds the node coordinates component-first.
+    """
     corner = [vec3.gather(points_t, wedges[:, k]) for k in range(6)]
     total = np.zeros((3, len(wedges)))
     weight = np.zeros(len(wedges))
-    for a, b, c, d in ((0, 1, 2, 3), (1, 2, 3, 4), (2, 3, 4, 5)):
+    for a, b, c, d in WEDGE_TETRAHEDRA:
         pa = corner[a]
         vol = vec3.dot(corner[b] - pa, vec3.cross(corner[c] - pa, corner[d] - pa))
         total += vol * (pa + corner[b] + corner[c] + corner[d])
@@ -43,25 +42,6 @@ def _wedge_centroids_t(points_t: np.ndarray, wedges: np.ndarray) -> np.ndarray:
     weight[weight == 0] = 1.0
     total /= weight
     return total
-
-
-def face_centres_areas(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Centres and area vectors of polygonal faces as OpenFOAM computes them.
-
-    Parameters
-    ----------
-    faces : (f, s) int64
-        s = 3 or 4 node indices.
-
-    Returns
-    -------
-    centres : (f, 3) float64
-    areas : (f, 3) float64
-        Area-weighted normals (right-hand rule over the node order).
-    """
-    corner = [vec3.gather(np.ascontiguousarray(points.T), faces[:, k]) for k in range(faces.shape[1])]
-    centres, areas = _face_centres_areas_t(corner)
-    return centres.T, areas.T
 
 
 def _face_centres_areas_t(corner: list) -> tuple[np.ndarray, np.ndarray]:
@@ -116,12 +96,6 @@ class FoamFaceChecks:
     neighbour: np.ndarray
     skewness: np.ndarray
     non_orthogonality_deg: np.ndarray
-
-    def bad_cells(self, max_skewness=FOAM_MAX_SKEWNESS, max_non_orth=FOAM_MAX_NON_ORTHOGONALITY_DEG) -> np.ndarray:
-        """Sorted unique cells next to a face that checkMesh would reject."""
-        bad = (self.skewness > max_skewness) | (self.non_orthogonality_deg > max_non_orth)
-        cells = np.concatenate([self.owner[bad], self.neighbour[bad]])
-        return np.unique(cells[cells >= 0])
 
 
 #: Faces per block: keeps temporaries in cache and lets two threads share the work.

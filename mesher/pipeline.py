@@ -416,11 +416,6 @@ class _Built:
     face_sets: dict
     topology: object
 
-    def heights_only(self) -> "_Built":
-        """This build without its cells and faces: what a later build over fewer columns reuses."""
-        return replace(self, local_points=None, wedges=None, cell_layer=None, cell_column=None, face_sets=None,
-                       topology=None)
-
 
 def _build_columns(footprint, columns, active, rule, smoothing, settings, previous: _Built | None = None) -> _Built:
     """Levels, smoothing and wedges over the active base triangles (local frame).

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import vec3
 from .topology import FaceTopology, face_topology
 from .volume import VolumeMesh, wedge_volumes
 
@@ -170,25 +171,6 @@ class CellQuality:
 _RAD_TO_DEG = 180.0 / np.pi
 
 
-def _sum_of_products(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """(...) dot products of (3, ...) vectors, written to ``out`` if given."""
-    # einsum sums in its inner loop: twice as fast as a * b summed, no (3, ...) temporary.
-    return np.einsum("i...,i...->...", a, b, out=out)
-
-
-def _cross(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """(3, ...) cross products of (3, ...) vectors, written to ``out`` if given."""
-    shape = np.broadcast_shapes(a.shape, b.shape)
-    if out is None:
-        out = np.empty(shape)
-    scratch = np.empty(shape[1:])
-    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-        np.multiply(a[j], b[k], out=out[i])
-        np.multiply(a[k], b[j], out=scratch)
-        out[i] -= scratch
-    return out
-
-
 def _with_next(ufunc, a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """``ufunc(a[..., k + 1, :], b[..., k, :])`` along an axis of length 3 (k + 1 mod 3)."""
     if out is None:
@@ -251,7 +233,7 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
     _next(v, out=v_next)
     inv_length = np.empty((12, n))
     length = inv_length[:9]
-    np.sqrt(_sum_of_products(edge[:, :9], edge[:, :9], out=length), out=length)
+    np.sqrt(vec3.dot(edge[:, :9], edge[:, :9], out=length), out=length)
     ratio = np.maximum.reduce(length)
     np.divide(ratio, np.minimum.reduce(length), out=out["edge_ratio"])
     np.divide(1.0, length, out=length)
@@ -265,8 +247,8 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
     # extreme cosines go through arccos. A triangle's corner between e_{k+1}
     # and e_k has cos = -e_{k+1} . e_k / (|e_{k+1}| |e_k|).
     minus_cos = np.empty((2, 3, n))
-    _sum_of_products(loops[:, :, 1:], loops[:, :, :2], out=minus_cos[:, :2])
-    _sum_of_products(loops[:, :, 0], loops[:, :, 2], out=minus_cos[:, 2])
+    vec3.dot(loops[:, :, 1:], loops[:, :, :2], out=minus_cos[:, :2])
+    vec3.dot(loops[:, :, 0], loops[:, :, 2], out=minus_cos[:, 2])
     minus_cos *= inv_corner
     minus_cos = minus_cos.reshape(6, n)
     theta_max = _degrees(np.negative(np.maximum.reduce(minus_cos)))
@@ -279,9 +261,9 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
     # Quad k's corners: k (e_k, v_k), k+4 (t_k, v_{k+1}) with a + sign, and
     # k+1 (e_k, v_{k+1}), k+3 (t_k, v_k) with a - sign: rows (4, 3, n).
     quad_cos = np.empty((12, n))
-    _sum_of_products(edge[:, :6], edge[:, 6:], out=quad_cos[:6])
-    _sum_of_products(e, v_next, out=quad_cos[6:9])
-    _sum_of_products(t, v, out=quad_cos[9:])
+    vec3.dot(edge[:, :6], edge[:, 6:], out=quad_cos[:6])
+    vec3.dot(e, v_next, out=quad_cos[6:9])
+    vec3.dot(t, v, out=quad_cos[9:])
     quad_cos.reshape(2, 6, n)[:] *= inv_length[:6]
     quad_cos[:6] *= inv_length[6:]
     quad_cos[6:9] *= inv_length[9:]
@@ -292,13 +274,13 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
     # Face area vectors N = 2 A (outward), in WEDGE_FACES order: bottom
     # e_0 x e_2, top t_2 x t_0 = -(t_0 x t_2), quads (x_{k+4} - x_k) x (x_{k+3} - x_{k+1}).
     normal = np.empty((3, 5, n))
-    _cross(loops[:, :, 0], loops[:, :, 2], out=normal[:, :2])
+    vec3.cross(loops[:, :, 0], loops[:, :, 2], out=normal[:, :2])
     np.negative(normal[:, 1], out=normal[:, 1])
     diagonal = _with_next(np.subtract, top, bottom)  # x_{k+4} - x_k
     back = _with_next(np.subtract, bottom, top)  # x_{k+1} - x_{k+3}
     quad_normal = normal[:, 2:]
-    _cross(back, diagonal, out=quad_normal)
-    norm2 = _sum_of_products(normal, normal)  # (5, n)
+    vec3.cross(back, diagonal, out=quad_normal)
+    norm2 = vec3.dot(normal, normal)  # (5, n)
     quad_norm2 = norm2[2:]
 
     # Corner normals around quad k's loop (k, k+1, k+4, k+3): c_0 = e_k x v_k,
@@ -307,8 +289,8 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
     # angle of a quad as reflex, 360 - angle, when a corner normal opposes N,
     # c_i . N < 0: when c_0 . N or c_1 . N lies outside [0, |N|^2]. Reflex
     # corners are rare, so the angles go through arccos once per cell.
-    corner = _cross(e[:, None], v_pair)  # (3, 2, 3, n): c_0, c_1
-    corner_n = _sum_of_products(corner, quad_normal[:, None])  # (2, 3, n)
+    corner = vec3.cross(e[:, None], v_pair)  # (3, 2, 3, n): c_0, c_1
+    corner_n = vec3.dot(corner, quad_normal[:, None])  # (2, 3, n)
     reflex = np.minimum.reduce(corner_n) < 0.0
     reflex |= np.maximum.reduce(corner_n) > quad_norm2
     theta_max = _degrees(np.minimum.reduce(quad_min_cos))
@@ -344,12 +326,12 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
     if flat.any():
         np.copyto(quad_centroid, quad_mean, where=flat)
     # 6 |tet(k, k+1, k+4, k+3)|: how far the quad's two diagonal splits differ.
-    warp = np.add.reduce(np.abs(_sum_of_products(corner[:, 1], v)))
+    warp = np.add.reduce(np.abs(vec3.dot(corner[:, 1], v)))
 
     # Verdict's corner Jacobians, in the rows of the triangle corners: at
     # bottom node k + 1, v_{k+1} . (e_{k+1} x -e_k) = -v_{k+1} . N_bottom; at
     # top node k + 4, v_{k+1} . N_top.
-    jacobian = _sum_of_products(v_next[:, None], normal[:, :2, None])  # (2, 3, n)
+    jacobian = vec3.dot(v_next[:, None], normal[:, :2, None])  # (2, 3, n)
     np.negative(jacobian[0], out=jacobian[0])
     jacobian *= inv_corner
     jacobian *= inv_length[9:]
@@ -361,7 +343,7 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
     estimate *= 0.2
     offset = face_centroid
     offset -= estimate[:, None]
-    pyramid = _sum_of_products(normal, offset)  # (5, n): 6 x pyramid volumes
+    pyramid = vec3.dot(normal, offset)  # (5, n): 6 x pyramid volumes
     six_volume = np.add.reduce(pyramid)
     moment = np.einsum("ijk,jk->ik", offset, pyramid)
     moment *= 0.75 / six_volume
@@ -372,7 +354,7 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
 
     # Verdict's 11-tetrahedra volume: the faces' vertex means, not centroids.
     quad_mean -= estimate[:, None]
-    volume = np.add.reduce(_sum_of_products(quad_normal, quad_mean))
+    volume = np.add.reduce(vec3.dot(quad_normal, quad_mean))
     volume += pyramid[0]
     volume += pyramid[1]
     np.multiply(volume, 1.0 / 6.0, out=out["volume"])
@@ -386,8 +368,8 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
     # Cosines to the face centroids; squared distances to faces and nodes.
     to_face = offset
     to_face -= moment[:, None]
-    along = _sum_of_products(normal, to_face)  # (5, n)
-    cos_face = _sum_of_products(to_face, to_face)
+    along = vec3.dot(normal, to_face)  # (5, n)
+    cos_face = vec3.dot(to_face, to_face)
     cos_face *= norm2
     np.sqrt(cos_face, out=cos_face)
     np.divide(along, cos_face, out=cos_face)
@@ -395,7 +377,7 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
     np.multiply(along, along, out=distance2[:5])
     distance2[:5] /= norm2
     x -= out["centroid"][:, None]
-    _sum_of_products(x, x, out=distance2[5:])
+    vec3.dot(x, x, out=distance2[5:])
     min_cos_face = np.minimum.reduce(cos_face, out=out["orthogonal_quality"])
     np.subtract(1.0, min_cos_face, out=out["squish"])
     ratio = np.maximum.reduce(distance2)
@@ -423,12 +405,12 @@ def _neighbour_cosines(points_t: np.ndarray, centroid_t: np.ndarray, nodes: np.n
     """
     p = np.take(points_t, nodes.T, axis=1)  # (3, m, f)
     if len(nodes.T) == 3:
-        normal = _cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        normal = vec3.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     else:
-        normal = _cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])
+        normal = vec3.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1])
     between = np.take(centroid_t, neighbour, axis=1)
     between -= np.take(centroid_t, owner, axis=1)
-    return _sum_of_products(normal, between) / np.sqrt(_sum_of_products(normal, normal) * _sum_of_products(between, between))
+    return vec3.dot(normal, between) / np.sqrt(vec3.dot(normal, normal) * vec3.dot(between, between))
 
 
 def _sanitise(fields: dict) -> None:

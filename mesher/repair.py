@@ -1,7 +1,7 @@
 """Leave out the columns whose cells a solver would reject: one loop for every mesher.
 
 The mesh is built once. Its cells are judged by OpenFOAM's face checks
-(:func:`mesher.foam_checks.foam_face_checks`: skewness and non-orthogonality,
+(:func:`mesher.foam_checks.foam_cell_worst`: skewness and non-orthogonality,
 what ``checkMesh`` rejects) and, optionally, by Fluent's cell metrics
 (equiangle skewness, aspect ratio, squish; :func:`mesher.quality.cell_quality`).
 The base triangles under a rejected cell are left out and the mesh is rebuilt
@@ -26,6 +26,7 @@ final mesh.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Callable
 
@@ -33,7 +34,7 @@ import numpy as np
 
 from .errors import NoVolumeError
 from .foam_checks import FOAM_MAX_NON_ORTHOGONALITY_DEG, FOAM_MAX_SKEWNESS, foam_cell_worst
-from .topology import index_dtype
+from .indexing import index_dtype
 from .tolerances import (REGULAR_MAX_HEIGHT_CELLS, REGULAR_MAX_SLOPE, REGULAR_MIN_HEIGHT_CELLS,
                          REPAIR_MAX_FOAM_SKEWNESS, REPAIR_MAX_ROUNDS)
 
@@ -176,6 +177,16 @@ def _regular_block(x, y, z, columns) -> np.ndarray:
     return ok
 
 
+#: Fields of a build that hold its cells and faces (see ``build`` in :func:`repair_columns`).
+CELL_FIELDS = ("local_points", "wedges", "cell_zone", "cell_layer", "cell_column", "face_sets", "topology")
+
+
+def heights_only(built):
+    """A build (a dataclass) without its cells and faces: what later builds over fewer columns reuse."""
+    names = {f.name for f in dataclasses.fields(built)}
+    return dataclasses.replace(built, **{name: None for name in CELL_FIELDS if name in names})
+
+
 def _fluent_metrics(points: np.ndarray, wedges: np.ndarray, names) -> dict:
     """Fluent's cell-local metrics of some wedges (no neighbour terms)."""
     from .quality import cell_quality
@@ -208,13 +219,15 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     active : (t,) bool
         Those to mesh (not changed).
     build : callable
-        ``build(active, previous)`` returns an object with ``local_points``
+        ``build(active, previous)`` returns a dataclass with ``local_points``
         (n, 3), ``wedges`` (k, 6), ``topology`` (FaceTopology) and
         ``cell_column`` (k,) (the index of each cell's base triangle among
         ``np.flatnonzero(active)``). ``previous`` is None the first time,
         then the first build, over a superset of ``active``, whose column
-        heights the new build must keep. Later builds are of small regions
-        around each cut, and of the whole mesh once at the end.
+        heights the new build must keep; once judged, the first build's
+        :data:`CELL_FIELDS` are dropped (:func:`heights_only`). Later builds
+        are of small regions around each cut, and of the whole mesh once at
+        the end.
     limits : RepairLimits
     prune : callable, optional
         ``prune(active) -> (active, dropped, n_pieces)``, applied after each
@@ -273,7 +286,7 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     if not enabled or len(bad_tri) == 0:
         return RepairResult(first, active, rejected, dropped, n_pieces, 0, worst, judged)
     # Later builds need only the column heights of the first: let its cells go.
-    first = first.heights_only() if hasattr(first, "heights_only") else first
+    first = heights_only(first)
 
     # Later rounds: leave out the rejected triangles, then judge again only the
     # faces that can have changed, those of the cells next to the cut, on a

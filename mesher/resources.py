@@ -12,9 +12,10 @@ from .errors import ParameterError
 #: 5 layers (benchmarks/bench_mesh.py: 705 MB for 1.12 M wedges), rounded up.
 BYTES_PER_WEDGE = 700
 #: Bytes per wedge of the multi-zone CFD mesh (mesher.stack) through meshing
-#: and Fluent export: peak RSS over wedges of the paper's case refined 3 and
-#: 3.5 times (benchmarks/bench_cfd.py: 1681 MiB for 3.53 M and 2664 MiB for
-#: 5.62 M wedges, 497 bytes each), rounded up.
+#: and Fluent export: peak RSS over wedges of the paper's case refined 3 to
+#: 4.25 times (benchmarks/bench_cfd.py: 1366 MiB for 3.53 M and 3590 MiB for
+#: 9.78 M wedges, 385 to 406 bytes each), with a margin for meshes whose
+#: first build the repair cuts by more.
 CFD_BYTES_PER_WEDGE = 600
 #: Bytes per lattice node during ray casting and column selection.
 BYTES_PER_LATTICE_NODE = 200

@@ -630,11 +630,6 @@ class _Built:
     topology: object
     exterior_summary: dict
 
-    def heights_only(self) -> "_Built":
-        """This build without its cells and faces: what a later build over fewer columns reuses."""
-        return replace(self, local_points=None, wedges=None, cell_layer=None, cell_column=None, face_sets=None,
-                       topology=None, cell_zone=None)
-
 
 def _interfaces(xy, local_tri, z_head, walls: Walls, z_ext, settings: CfdSettings):
     """Interface heights (c, 2W + 2), anchors, and the minimum interval thicknesses."""

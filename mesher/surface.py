@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputFileError, SurfaceError
+from .indexing import unique_rows
 from .orientation import consistent_winding
 from .tolerances import DEGENERATE_AREA_MM2, PLAUSIBLE_SIZE_MM, WELD_TOLERANCE_MM
 
@@ -225,35 +226,25 @@ def surface_from_arrays(points, triangles, name="surface", source=None, units="m
     return clean_surface(points, triangles, name=name, source=source, units=units)
 
 
-def unique_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """First occurrence and inverse of the unique rows of an integer table.
+def area_weighted_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(n, 3) float64: unit vertex normals, the area-weighted sum of the triangles' normals.
 
-    The same as ``np.unique(rows, axis=0, return_index=True,
-    return_inverse=True)[1:]`` (unique rows in lexicographic order, the first
-    occurrence of each), by a stable lexsort of the columns, which is
-    several times faster than sorting rows as records.
+    Zero for a vertex in no triangle (or where the normals cancel).
 
     Parameters
     ----------
-    rows : (n, c) int64
-
-    Returns
-    -------
-    first : (u,) int64
-        Row index of the first occurrence of each unique row.
-    inverse : (n,) int64
-        Unique row of each row.
+    points : (n, 3) float64
+    triangles : (m, 3) int
     """
-    if len(rows) == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    order = np.lexsort(rows.T[::-1])
-    ordered = rows[order]
-    new = np.ones(len(rows), dtype=bool)
-    new[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
-    group = np.cumsum(new) - 1
-    inverse = np.empty(len(rows), dtype=np.int64)
-    inverse[order] = group
-    return order[new], inverse
+    p = np.asarray(points, dtype=np.float64)
+    t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    face = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    normals = np.zeros_like(p)
+    for k in range(3):
+        for axis in range(3):
+            normals[:, axis] += np.bincount(t[:, k], weights=face[:, axis], minlength=len(p))
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
 
 
 def clean_surface(points, triangles, name="surface", source=None, units="mm",

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .indexing import index_dtype
 from .volume import WEDGE_FACES
 
 
@@ -33,7 +34,7 @@ class FaceTopology:
         The same for quad faces, ``(q, 4)`` and ``(q,)``.
 
     Indices are int32 when every node and cell number fits
-    (:func:`index_dtype`): half the memory of the largest arrays of a mesh.
+    (:func:`mesher.indexing.index_dtype`): half the memory of the largest arrays of a mesh.
     overused : int
         Faces used by more than two cells (0 in a valid mesh).
     """
@@ -55,11 +56,6 @@ class FaceTopology:
     @property
     def n_boundary(self) -> int:
         return int((self.tri_neighbour < 0).sum() + (self.quad_neighbour < 0).sum())
-
-
-def index_dtype(n_nodes: int, n_cells: int) -> type:
-    """np.int32 when node and cell numbers (and -1) fit in it, else np.int64."""
-    return np.int32 if max(n_nodes, n_cells) < 2 ** 31 - 1 else np.int64
 
 
 def _unique_faces(wedges: np.ndarray, local_faces: tuple[int, ...]):

@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ParameterError, SurfaceError
-from .surface import Surface
+from .surface import Surface, area_weighted_normals
 from .tolerances import MIN_THICKNESS_MM, STEEP_SKIN_SLOPE
 from .tolerances import COLLINEAR_RATIO, MIN_COVERAGE, RAY_START_MM
 
@@ -98,15 +98,12 @@ class VirtualSurface:
 
 def vertex_normals(surface: Surface) -> np.ndarray:
     """(n, 3) float64: unit area-weighted vertex normals, oriented so that most
-    point towards +z (anterior for a face)."""
-    tri_normals = surface.triangle_normals()
-    if tri_normals[:, 2].sum() < 0:
-        tri_normals = -tri_normals
-    normals = np.zeros_like(surface.points)
-    for k in range(3):
-        np.add.at(normals, surface.triangles[:, k], tri_normals)
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    return np.where(length > 0, normals / np.where(length > 0, length, 1), [0.0, 0.0, 1.0])
+    point towards +z (anterior for a face); +z where a vertex has none."""
+    normals = area_weighted_normals(surface.points, surface.triangles)
+    if surface.triangle_normals()[:, 2].sum() < 0:
+        normals = -normals
+    normals[~normals.any(axis=1)] = (0.0, 0.0, 1.0)
+    return normals
 
 
 def _tps_kernel(r: np.ndarray) -> np.ndarray:

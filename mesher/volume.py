@@ -186,6 +186,10 @@ def faces_to_nodes(wedges: np.ndarray, cell_faces: np.ndarray) -> list[np.ndarra
     return out
 
 
+#: The three tetrahedra a wedge is split into (exact for planar quad faces).
+WEDGE_TETRAHEDRA = ((0, 1, 2, 3), (1, 2, 3, 4), (2, 3, 4, 5))
+
+
 def wedge_volumes(points: np.ndarray, wedges: np.ndarray) -> np.ndarray:
     """Exact volumes of linear wedges (mm^3), negative when inverted.
 
@@ -207,4 +211,4 @@ def wedge_volumes(points: np.ndarray, wedges: np.ndarray) -> np.ndarray:
     def tet(a, b, c, d):
         return np.einsum("ij,ij->i", p[:, b] - p[:, a], np.cross(p[:, c] - p[:, a], p[:, d] - p[:, a])) / 6.0
 
-    return tet(0, 1, 2, 3) + tet(1, 2, 3, 4) + tet(2, 3, 4, 5)
+    return sum(tet(*corners) for corners in WEDGE_TETRAHEDRA)

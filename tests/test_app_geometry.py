@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from app.view import geometry as geo
+from mesher.surface import area_weighted_normals
 
 # A 200 x 200 mm square in the plane z = 10, two triangles split along x = y,
 # and a fifth point in no triangle.
@@ -13,7 +14,7 @@ TRIANGLES = np.array([[0, 1, 2], [0, 2, 3]])
 
 
 def test_vertex_normals_of_a_flat_square_are_its_normal_and_zero_off_it():
-    n = geo.vertex_normals(POINTS, TRIANGLES)
+    n = area_weighted_normals(POINTS, TRIANGLES)
     np.testing.assert_allclose(n[:4], np.tile([0.0, 0.0, 1.0], (4, 1)), atol=1e-12)
     np.testing.assert_array_equal(n[4], 0.0)
 
@@ -23,7 +24,7 @@ def test_vertex_normals_are_area_weighted_unit_vectors():
     # front slope and two of the back one, its end 3 the other way round.
     points = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 1], [1, 1, 1], [0, 2, 0], [1, 2, 0]], float)
     tris = np.array([[0, 1, 3], [0, 3, 2], [2, 3, 5], [2, 5, 4]])
-    n = geo.vertex_normals(points, tris)
+    n = area_weighted_normals(points, tris)
     np.testing.assert_allclose(np.linalg.norm(n, axis=1), 1.0)
     np.testing.assert_allclose(n[3], np.array([0.0, -1.0, 3.0]) / np.sqrt(10.0), atol=1e-12)
     np.testing.assert_allclose(n[2], np.array([0.0, 1.0, 3.0]) / np.sqrt(10.0), atol=1e-12)

@@ -14,6 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from mesher.edges import edge_incidence, split_keys
+from mesher.surface import area_weighted_normals
+
 
 def _tensor(array, dtype):
     import open3d as o3d
@@ -26,20 +29,6 @@ def _tensor(array, dtype):
 LIGHT_DIRECTION = np.array([0.3, -0.5, -0.8]) / np.linalg.norm([0.3, -0.5, -0.8])
 #: Share of a colour that is lit from all sides (the rest follows the light).
 AMBIENT = 0.35
-
-
-def vertex_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """(n, 3) unit normals: the area-weighted mean of the triangles' normals at
-    each vertex (zero for a vertex in no triangle)."""
-    p = np.asarray(points, float)
-    t = np.asarray(triangles, np.int64).reshape(-1, 3)
-    face = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
-    normals = np.zeros_like(p)
-    for k in range(3):
-        for axis in range(3):
-            normals[:, axis] += np.bincount(t[:, k], weights=face[:, axis], minlength=len(p))
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
 
 
 def shade(colours: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -67,14 +56,14 @@ def shaded_mesh(points: np.ndarray, triangles: np.ndarray, colours, normals=None
     colours : (3,) or (n, 3) float in [0, 1]
         One colour, or one per vertex.
     normals : (n, 3) float, optional
-        Unit vertex normals; by default :func:`vertex_normals`.
+        Unit vertex normals; by default :func:`mesher.surface.area_weighted_normals`.
     """
     import open3d as o3d
 
     colours = np.asarray(colours, float)
     if colours.ndim == 1:
         colours = np.broadcast_to(colours, (len(points), 3))
-    normals = vertex_normals(points, triangles) if normals is None else normals
+    normals = area_weighted_normals(points, triangles) if normals is None else normals
     mesh = o3d.t.geometry.TriangleMesh()
     mesh.vertex.positions = _tensor(points, np.float32)
     mesh.triangle.indices = _tensor(triangles, np.int32)
@@ -139,9 +128,10 @@ def line_set(points: np.ndarray, lines: np.ndarray, colours) -> object:
 
 
 def triangle_edges(triangles: np.ndarray) -> np.ndarray:
-    """(e, 2) unique node pairs of the triangles' edges."""
+    """(e, 2) unique node pairs (low, high) of the triangles' edges, sorted."""
     t = np.asarray(triangles, np.int64).reshape(-1, 3)
-    return np.unique(np.sort(np.vstack([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1), axis=0)
+    n = int(t.max()) + 1 if len(t) else 0
+    return split_keys(edge_incidence(t, n)[0], n)
 
 
 def frame_axes(origin, rotation, length_mm: float):

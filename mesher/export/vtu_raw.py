@@ -16,6 +16,7 @@ from __future__ import annotations
 from pathlib import Path
 import numpy as np
 
+from ..indexing import index_dtype
 from .xml_text import quoted
 
 #: VTK type names of the numpy dtypes written.
@@ -23,11 +24,6 @@ _VTK_TYPES = {
     np.dtype("<f8"): "Float64", np.dtype("<f4"): "Float32",
     np.dtype("<i8"): "Int64", np.dtype("<i4"): "Int32", np.dtype("<u1"): "UInt8",
 }
-
-
-def _index_dtype(largest: int) -> np.dtype:
-    """Int32 when every index fits (half the bytes), else Int64."""
-    return np.dtype("<i4") if largest < 2 ** 31 else np.dtype("<i8")
 
 
 def _little_endian(array: np.ndarray) -> np.ndarray:
@@ -58,7 +54,7 @@ def write_vtu_raw(path: Path, points: np.ndarray, cells: np.ndarray, cell_type: 
         One value per cell; bool, integer or float.
     """
     n, (k, m) = len(points), cells.shape
-    index = _index_dtype(max(n, k * m))
+    index = np.dtype(index_dtype(max(n, k * m), 0))
     arrays = [("Points", np.ascontiguousarray(points, dtype="<f8"), 3)]
     cell_arrays = [
         ("connectivity", np.ascontiguousarray(cells, dtype=index), 1),
