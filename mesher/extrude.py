@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .edges import triangle_edge_keys
+from .edges import edge_sides
 from .footprint import boundary_edges
 from .indexing import index_dtype
 from .topology import FaceTopology
@@ -160,28 +160,18 @@ def column_face_topology(wedges: np.ndarray, triangles: np.ndarray, n_layers: in
     tri_neighbour[t:] = np.arange(1, k + 1)
     tri_neighbour[t + n - 1::n] = -1
 
-    # Side quads: one per base edge and layer. Sorting the edge keys once
-    # pairs the two triangles of every inner edge (the first in triangle
-    # order owns it, as np.unique would order them).
-    flat = triangle_edge_keys(np.asarray(triangles, dtype=np.int64), int(triangles.max()) + 1).ravel()
-    order = np.argsort(flat, kind="stable")
-    sorted_keys = flat[order]
-    new_edge = np.ones(len(order), dtype=bool)
-    new_edge[1:] = sorted_keys[1:] != sorted_keys[:-1]
-    starts = np.flatnonzero(new_edge)
-    counts = np.diff(np.append(starts, len(order)))
-    first = order[starts]  # (triangle * 3 + local edge) owning each edge
-    second = np.where(counts >= 2, order[np.minimum(starts + 1, len(order) - 1)], -1)
-    own_tri, own_edge = first // 3, first % 3
+    # Side quads: one per base edge and layer, owned by the first triangle
+    # using the edge (in the order np.unique would give).
+    own_tri, own_edge, second, counts = edge_sides(triangles)
     quad_owner = (own_tri.astype(dtype)[:, None] * n + layers).ravel()
-    quad_neighbour = np.where(second[:, None] >= 0, (second // 3).astype(dtype)[:, None] * n + layers, -1).ravel()
+    quad_neighbour = np.where(second[:, None] >= 0, second.astype(dtype)[:, None] * n + layers, -1).ravel()
     quad_neighbour = quad_neighbour.astype(dtype, copy=False)
     quad_face = np.repeat(EDGE_TO_FACE[own_edge].astype(dtype), n)
     # Side quad of edge (a -> b) of the owner, layer k: (a_k, b_k, b_k+1, a_k+1),
     # which is the owner's local face 2, 3 or 4 in mesher.volume's order.
     a = (triangles[own_tri, own_edge] * (n + 1)).astype(dtype)
     b = (triangles[own_tri, (own_edge + 1) % 3] * (n + 1)).astype(dtype)
-    quad_nodes = np.empty((len(first) * n, 4), dtype=dtype)
+    quad_nodes = np.empty((len(own_tri) * n, 4), dtype=dtype)
     quad_nodes[:, 0] = (a[:, None] + layers).ravel()
     quad_nodes[:, 1] = (b[:, None] + layers).ravel()
     np.add(quad_nodes[:, 1], 1, out=quad_nodes[:, 2])

@@ -292,7 +292,8 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
     limits = RepairLimits(skewness=settings.max_cell_skewness, aspect_ratio=settings.max_aspect_ratio,
                           squish=settings.max_squish)
     repaired = repair_columns(
-        tri, active, lambda act, previous: _build_columns(footprint, columns, act, rule, smoothing, settings, previous),
+        tri, active, lambda act, previous, with_cells: _build_columns(footprint, columns, act, rule, smoothing, settings,
+                                                          previous, with_cells),
         limits, prune=lambda act: keep_pieces(tri, act, settings, footprint.n_nodes))
     built, active, rejected = repaired.built, repaired.active, repaired.rejected
     dropped_small = np.union1d(dropped_small, repaired.dropped)
@@ -314,7 +315,7 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
         face_set_kinds={name1: "wall", name2: "wall", "lateral": "patch"},
     )
     # The structured topology is the mesh's topology (faces in another order).
-    volumes = column_wedge_volumes(footprint.xy[used_nodes], built.local_triangles, levels)
+    volumes = column_wedge_volumes(built.column_xy, built.local_tri, levels)
     mesh.seed(topology=built.topology, volumes=volumes)
     if volumes.min() <= 0:
         raise MesherError(f"internal error: {int((volumes <= 0).sum())} wedges with non-positive volume; please report")
@@ -401,54 +402,63 @@ def keep_pieces(tri, active, settings, n_nodes):
 
 @dataclass(frozen=True)
 class _Built:
+    """Columns over the active base triangles and, once built, their wedges (local frame).
+
+    The fields from ``local_points`` on are None in a layout without cells
+    (see :func:`mesher.repair.repair_columns`).
+    """
+
     used_nodes: np.ndarray
-    local_triangles: np.ndarray
+    column_xy: np.ndarray
+    local_tri: np.ndarray
     z1: np.ndarray
     z2: np.ndarray
     levels: np.ndarray
     n_layers: int
     capped: np.ndarray
     smooth_info: dict
-    local_points: np.ndarray
-    wedges: np.ndarray
-    cell_layer: np.ndarray
-    cell_column: np.ndarray
-    face_sets: dict
-    topology: object
+    local_points: np.ndarray | None = None
+    wedges: np.ndarray | None = None
+    cell_layer: np.ndarray | None = None
+    cell_column: np.ndarray | None = None
+    face_sets: dict | None = None
+    topology: object = None
 
 
-def _build_columns(footprint, columns, active, rule, smoothing, settings, previous: _Built | None = None) -> _Built:
-    """Levels, smoothing and wedges over the active base triangles (local frame).
+def _build_columns(footprint, columns, active, rule, smoothing, settings, previous: _Built | None = None,
+                   with_cells: bool = True) -> _Built:
+    """Levels, smoothing and (``with_cells``) wedges over the active base triangles (local frame).
 
-    With ``previous`` (a build over a superset of the active triangles, during
-    repair) its node heights are kept as they are: the columns left are a
-    subset, their levels stay valid, and re-smoothing would only move cells
-    that already passed the checks.
+    With ``previous`` (a layout over a superset of the active triangles,
+    during repair) its node heights are kept as they are: the columns left
+    are a subset, their levels stay valid, and re-smoothing would only move
+    cells that already passed the checks.
     """
     tri = footprint.triangles
     used_nodes, local_tri = unique_bounded(tri[active], footprint.n_nodes)
+    xy = footprint.xy[used_nodes]
     z1, z2 = columns.z1[used_nodes], columns.z2[used_nodes]
     if previous is not None:
         rows = np.searchsorted(previous.used_nodes, used_nodes)
-        levels = previous.levels[rows]
-        extruded = extrude_columns(footprint.xy[used_nodes], local_tri, levels)
-        topology = column_face_topology(extruded.wedges, local_tri, previous.n_layers)
-        return _Built(used_nodes, local_tri, z1, z2, levels, previous.n_layers, previous.capped[rows], previous.smooth_info,
-                      extruded.points, extruded.wedges, extruded.cell_layer, extruded.cell_column, extruded.face_sets, topology)
-    n_layers = rule.n_layers(z2 - z1)
-    check_memory(int(active.sum()) * n_layers * BYTES_PER_WEDGE, f"{int(active.sum()) * n_layers} wedges")
-    wall_cap = None
-    if settings.wall_layer_cells is not None:
-        # Local cell size of a column: the smallest base cell it touches.
-        local_size = np.full(len(used_nodes), np.inf)
-        np.minimum.at(local_size, local_tri.ravel(), np.repeat(footprint.triangle_size_mm[active], 3))
-        wall_cap = settings.wall_layer_cells * local_size
-    levels, capped = column_levels(z1, z2, rule, n_layers, wall_cap)
-    levels, smooth_info = taubin_smooth_levels(levels, local_tri, (0, n_layers), smoothing)
-    extruded = extrude_columns(footprint.xy[used_nodes], local_tri, levels)
+        levels, n_layers, capped, smooth_info = previous.levels[rows], previous.n_layers, previous.capped[rows], previous.smooth_info
+    else:
+        n_layers = rule.n_layers(z2 - z1)
+        check_memory(int(active.sum()) * n_layers * BYTES_PER_WEDGE, f"{int(active.sum()) * n_layers} wedges")
+        wall_cap = None
+        if settings.wall_layer_cells is not None:
+            # Local cell size of a column: the smallest base cell it touches.
+            local_size = np.full(len(used_nodes), np.inf)
+            np.minimum.at(local_size, local_tri.ravel(), np.repeat(footprint.triangle_size_mm[active], 3))
+            wall_cap = settings.wall_layer_cells * local_size
+        levels, capped = column_levels(z1, z2, rule, n_layers, wall_cap)
+        levels, smooth_info = taubin_smooth_levels(levels, local_tri, (0, n_layers), smoothing)
+    layout = _Built(used_nodes, xy, local_tri, z1, z2, levels, n_layers, capped, smooth_info)
+    if not with_cells:
+        return layout
+    extruded = extrude_columns(xy, local_tri, levels)
     topology = column_face_topology(extruded.wedges, local_tri, n_layers)
-    return _Built(used_nodes, local_tri, z1, z2, levels, n_layers, capped, smooth_info, extruded.points, extruded.wedges,
-                  extruded.cell_layer, extruded.cell_column, extruded.face_sets, topology)
+    return replace(layout, local_points=extruded.points, wedges=extruded.wedges, cell_layer=extruded.cell_layer,
+                   cell_column=extruded.cell_column, face_sets=extruded.face_sets, topology=topology)
 
 
 def surface_summary(surface: Surface) -> dict:

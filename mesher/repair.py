@@ -1,42 +1,41 @@
 """Leave out the columns whose cells a solver would reject: one loop for every mesher.
 
-The mesh is built once. Its cells are judged by OpenFOAM's face checks
-(:func:`mesher.foam_checks.foam_cell_worst`: skewness and non-orthogonality,
-what ``checkMesh`` rejects) and, optionally, by Fluent's cell metrics
-(equiangle skewness, aspect ratio, squish; :func:`mesher.quality.cell_quality`).
-The base triangles under a rejected cell are left out and the mesh is rebuilt
-over the rest by the caller's ``build(active, previous)``, which keeps the
-heights of the columns that stay (no re-levelling, no re-smoothing): the kept
-cells do not move, so
+The columns' node heights are laid out once. Their cells are judged, before
+any wedge is built, by OpenFOAM's face checks
+(:func:`mesher.column_checks.column_foam_worst`: skewness and
+non-orthogonality, what ``checkMesh`` rejects) and, optionally, by Fluent's
+cell metrics (equiangle skewness, aspect ratio, squish;
+:func:`mesher.quality.cell_quality`). The base triangles under a rejected
+cell are left out, and the heights of the columns that stay are kept as they
+are (no re-levelling, no re-smoothing): the kept cells do not move, so
 
 * their Fluent metrics (which depend on the cell alone) stay as they were and
   are judged once, in the first round;
 * only the faces of the cells next to what was cut out can change (they may
-  have become boundary faces), and only those are checked again, on a build
-  of just those cells and one ring of neighbours around them; the whole mesh
-  is built again once, after the last round.
+  have become boundary faces), and only those are judged again, over those
+  cells and one ring of neighbours around them.
 
-Cells that are regular by construction (gentle level slopes, heights neither
-thin nor tall against the cell's width, see :func:`regular_cells`) skip the
-Fluent metrics; OpenFOAM's face checks see every face of the first build,
-since a face between two regular cells can still be skewed. The worst
-figures are tracked per base triangle, so the maxima reported are those of the
-final mesh.
+The caller's ``build(active, previous, with_cells)`` lays out the columns
+(``with_cells`` False) or builds the mesh; the mesh is built once, after the
+last round. Cells that are regular by construction (gentle level slopes,
+heights neither thin nor tall against the cell's width, see
+:func:`mesher.column_checks.column_regular`) skip the Fluent metrics; OpenFOAM's face checks see
+every face in the first round, since a face between two regular cells can
+still be skewed. The worst figures are tracked per base triangle, so the
+maxima reported are those of the final mesh.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
+from .column_checks import column_cells, column_foam_worst, column_regular
 from .errors import NoVolumeError
-from .foam_checks import FOAM_MAX_NON_ORTHOGONALITY_DEG, FOAM_MAX_SKEWNESS, foam_cell_worst
-from .indexing import index_dtype
-from .tolerances import (REGULAR_MAX_HEIGHT_CELLS, REGULAR_MAX_SLOPE, REGULAR_MIN_HEIGHT_CELLS,
-                         REPAIR_MAX_FOAM_SKEWNESS, REPAIR_MAX_ROUNDS)
+from .foam_checks import FOAM_MAX_NON_ORTHOGONALITY_DEG, FOAM_MAX_SKEWNESS
+from .tolerances import REPAIR_MAX_FOAM_SKEWNESS, REPAIR_MAX_ROUNDS
 
 
 @dataclass(frozen=True)
@@ -124,69 +123,6 @@ class RepairResult:
         return out
 
 
-def regular_cells(points: np.ndarray, wedges: np.ndarray) -> np.ndarray:
-    """(k,) bool: wedges with vertical sides that no check can reject.
-
-    A wedge is regular when its bottom and top slope at most
-    ``REGULAR_MAX_SLOPE`` along each base edge and its three side edges are
-    between ``REGULAR_MIN_HEIGHT_CELLS`` and ``REGULAR_MAX_HEIGHT_CELLS``
-    times its longest base edge: its angles, its aspect ratio and the offset
-    of its centre from its faces are then bounded. Faces between two regular
-    cells are left unjudged; a face with a suspect cell on either side is judged.
-
-    Parameters
-    ----------
-    points : (n, 3) float64
-    wedges : (k, 6) int64
-
-    Returns
-    -------
-    (k,) bool
-    """
-    ok = np.empty(len(wedges), dtype=bool)
-    x, y, z = (np.ascontiguousarray(points[:, axis]) for axis in range(3))
-    for start in range(0, len(wedges), REGULAR_BLOCK_CELLS):
-        block = slice(start, start + REGULAR_BLOCK_CELLS)
-        ok[block] = _regular_block(x, y, z, np.ascontiguousarray(wedges[block].T))
-    return ok
-
-
-#: Cells per block of :func:`regular_cells`: bounded temporaries, cache-sized.
-REGULAR_BLOCK_CELLS = 65536
-
-
-def _regular_block(x, y, z, columns) -> np.ndarray:
-    """:func:`regular_cells` of one block; ``columns`` (6, b) are its wedges' nodes by slot."""
-    zz = np.take(z, columns)  # (6, b)
-    xb, yb = np.take(x, columns[:3]), np.take(y, columns[:3])
-    length2 = []
-    for a, b in ((0, 1), (1, 2), (2, 0)):
-        dx, dy = xb[a] - xb[b], yb[a] - yb[b]
-        length2.append(dx * dx + dy * dy)
-    size2 = np.maximum(np.maximum(length2[0], length2[1]), length2[2])
-    heights = zz[3:] - zz[:3]  # (3, b)
-    low, high = heights.min(axis=0), heights.max(axis=0)
-    ok = low * low >= REGULAR_MIN_HEIGHT_CELLS ** 2 * size2
-    ok &= high * high <= REGULAR_MAX_HEIGHT_CELLS ** 2 * size2
-    slope2 = REGULAR_MAX_SLOPE ** 2
-    for (a, b), l2 in zip(((0, 1), (1, 2), (2, 0)), length2):
-        limit = slope2 * l2
-        for shift in (0, 3):
-            dz = zz[a + shift] - zz[b + shift]
-            ok &= dz * dz <= limit
-    return ok
-
-
-#: Fields of a build that hold its cells and faces (see ``build`` in :func:`repair_columns`).
-CELL_FIELDS = ("local_points", "wedges", "cell_zone", "cell_layer", "cell_column", "face_sets", "topology")
-
-
-def heights_only(built):
-    """A build (a dataclass) without its cells and faces: what later builds over fewer columns reuse."""
-    names = {f.name for f in dataclasses.fields(built)}
-    return dataclasses.replace(built, **{name: None for name in CELL_FIELDS if name in names})
-
-
 def _fluent_metrics(points: np.ndarray, wedges: np.ndarray, names) -> dict:
     """Fluent's cell-local metrics of some wedges (no neighbour terms)."""
     from .quality import cell_quality
@@ -206,11 +142,11 @@ def _with_neighbours(tri: np.ndarray, active: np.ndarray, rows: np.ndarray) -> n
 
 
 def repair_columns(triangles: np.ndarray, active: np.ndarray,
-                   build: Callable[[np.ndarray, object], object],
+                   build: Callable[[np.ndarray, object, bool], object],
                    limits: RepairLimits = RepairLimits(),
                    prune: Callable[[np.ndarray], tuple] | None = None,
                    max_rounds: int = REPAIR_MAX_ROUNDS, enabled: bool = True) -> RepairResult:
-    """Build, judge, leave out the base triangles of rejected cells, rebuild.
+    """Lay out the columns, judge their cells, leave out the base triangles of rejected cells, build.
 
     Parameters
     ----------
@@ -219,15 +155,14 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     active : (t,) bool
         Those to mesh (not changed).
     build : callable
-        ``build(active, previous)`` returns a dataclass with ``local_points``
-        (n, 3), ``wedges`` (k, 6), ``topology`` (FaceTopology) and
-        ``cell_column`` (k,) (the index of each cell's base triangle among
-        ``np.flatnonzero(active)``). ``previous`` is None the first time,
-        then the first build, over a superset of ``active``, whose column
-        heights the new build must keep; once judged, the first build's
-        :data:`CELL_FIELDS` are dropped (:func:`heights_only`). Later builds
-        are of small regions around each cut, and of the whole mesh once at
-        the end.
+        ``build(active, previous, with_cells)`` returns a dataclass with
+        ``column_xy`` (p, 2), ``local_tri`` (a, 3) (the active triangles
+        on the columns, in the order of ``np.flatnonzero(active)``) and
+        ``levels`` (p, n + 1): the columns of :func:`mesher.extrude.extrude_columns`;
+        with ``with_cells`` also the mesh (``wedges`` and the rest).
+        ``previous`` is None the first time, then that first layout, over a
+        superset of ``active``, whose column heights the new build must keep.
+        Only the last build has cells.
     limits : RepairLimits
     prune : callable, optional
         ``prune(active) -> (active, dropped, n_pieces)``, applied after each
@@ -236,7 +171,7 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
         Rounds of leaving out and judging again at most; cells still failing
         after them stay.
     enabled : bool
-        False: build and judge once, leave nothing out.
+        False: judge once, leave nothing out.
 
     Returns
     -------
@@ -255,43 +190,38 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     fluent = limits.fluent()
     worst = {name: np.zeros(len(tri)) for name in ("foam_skewness", "foam_non_orthogonality_deg", *fluent)}
 
-    def judge_faces(built, rows, cells):
+    def judge_faces(layout, rows, checked):
         """Record the worst face figures per base triangle; return the triangles next to a rejected face."""
-        # Base triangle of each cell, in the narrowest index type.
-        cell_tri = rows.astype(index_dtype(len(tri), 0))[built.cell_column]
-        around = foam_cell_worst(built.local_points, built.wedges, built.topology, cells,
-                                 groups=cell_tri, n_groups=len(tri))
-        np.maximum(worst["foam_skewness"], around.skewness, out=worst["foam_skewness"])
-        np.maximum(worst["foam_non_orthogonality_deg"], around.non_orthogonality_deg,
-                   out=worst["foam_non_orthogonality_deg"])
-        return around.bad_cells(limits.foam_skewness, limits.foam_non_orthogonality_deg)
+        around = column_foam_worst(layout.column_xy, layout.local_tri, layout.levels, checked)
+        worst["foam_skewness"][rows] = np.maximum(worst["foam_skewness"][rows], around.skewness)
+        worst["foam_non_orthogonality_deg"][rows] = np.maximum(worst["foam_non_orthogonality_deg"][rows],
+                                                               around.non_orthogonality_deg)
+        return rows[around.bad_triangles(limits.foam_skewness, limits.foam_non_orthogonality_deg)]
 
-    # Round 0: the whole mesh. Fluent's metrics depend on the cell alone and
+    # Round 0: every column. Fluent's metrics depend on the cell alone and
     # the cells that stay never move, so they are judged here only.
-    first = build(active, None)
+    first = build(active, None, False)
     rows = np.flatnonzero(active)
-    bad = np.zeros(len(first.wedges), dtype=bool)
+    bad_tri = np.zeros(0, dtype=np.int64)
     judged = 0
     if fluent:
-        suspects = np.flatnonzero(~regular_cells(first.local_points, first.wedges))
+        n_layers = first.levels.shape[1] - 1
+        suspects = np.flatnonzero(~column_regular(first.column_xy, first.local_tri, first.levels))
         judged = len(suspects)
-        metrics = _fluent_metrics(first.local_points, first.wedges[suspects], fluent)
-        cell_tri = rows[first.cell_column[suspects]]
+        metrics = _fluent_metrics(*column_cells(first.column_xy, first.local_tri, first.levels, suspects), fluent)
+        cell_tri = rows[suspects // n_layers]
         for name, limit in fluent.items():
             np.maximum.at(worst[name], cell_tri, metrics[name])
-            bad[suspects[metrics[name] > limit]] = True
+            bad_tri = np.union1d(bad_tri, cell_tri[metrics[name] > limit])
     # OpenFOAM's face checks see every face in the first round: a face
     # between two regular cells can still be skewed (seen on the NIOSH pair).
-    bad_tri = np.union1d(rows[np.unique(first.cell_column[bad])], judge_faces(first, rows, None))
+    bad_tri = np.union1d(bad_tri, judge_faces(first, rows, None))
     if not enabled or len(bad_tri) == 0:
-        return RepairResult(first, active, rejected, dropped, n_pieces, 0, worst, judged)
-    # Later builds need only the column heights of the first: let its cells go.
-    first = heights_only(first)
+        return RepairResult(build(active, first, True), active, rejected, dropped, n_pieces, 0, worst, judged)
 
     # Later rounds: leave out the rejected triangles, then judge again only the
-    # faces that can have changed, those of the cells next to the cut, on a
-    # small build of them and one ring around (so each of their faces has
-    # both its cells); the whole mesh is built once more at the end.
+    # faces that can have changed, those of the cells next to the cut, over
+    # them and one ring around (so each of their faces has both its cells).
     attempt = 0
     while len(bad_tri) and attempt < max_rounds:
         attempt += 1
@@ -309,8 +239,6 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
         worst["foam_skewness"][recheck] = 0.0
         worst["foam_non_orthogonality_deg"][recheck] = 0.0
         region = _with_neighbours(tri, active, np.flatnonzero(recheck))
-        local = build(region, first)
         local_rows = np.flatnonzero(region)
-        cells = recheck[local_rows][local.cell_column]
-        bad_tri = judge_faces(local, local_rows, cells)
-    return RepairResult(build(active, first), active, rejected, dropped, n_pieces, attempt, worst, judged)
+        bad_tri = judge_faces(build(region, first, False), local_rows, recheck[local_rows])
+    return RepairResult(build(active, first, True), active, rejected, dropped, n_pieces, attempt, worst, judged)

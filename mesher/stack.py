@@ -509,7 +509,8 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
     # columns of the cells they reject (see mesher.repair).
     limits = settings.repair_limits()
     repaired = repair_columns(
-        tri, active, lambda act, previous: _build(footprint, act, z_head, walls, z_ext, exterior_rule, settings, previous),
+        tri, active, lambda act, previous, with_cells: _build(footprint, act, z_head, walls, z_ext, exterior_rule, settings,
+                                                  previous, with_cells),
         limits, prune=lambda act: keep_pieces(tri, act, settings, footprint.n_nodes), enabled=settings.repair)
     built, active, rejected = repaired.built, repaired.active, repaired.rejected
     dropped_small = np.union1d(dropped_small, repaired.dropped)
@@ -531,7 +532,7 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
         face_sets=face_sets,
         face_set_kinds={k: kinds[k] for k in face_sets},
     )
-    volumes = column_wedge_volumes(footprint.xy[built.columns], built.local_tri, built.levels)
+    volumes = column_wedge_volumes(built.column_xy, built.local_tri, built.levels)
     mesh.seed(topology=built.topology, volumes=volumes)
     if volumes.min() <= 0:
         raise MesherError(f"internal error: {int((volumes <= 0).sum())} wedges with non-positive volume; please report")
@@ -613,7 +614,14 @@ def _first_above(hits: RayHits, floor: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Built:
+    """Columns of the stack and, once built, their wedges (local frame).
+
+    The fields from ``local_points`` on are None in a layout without cells
+    (see :func:`mesher.repair.repair_columns`).
+    """
+
     columns: np.ndarray
+    column_xy: np.ndarray
     local_tri: np.ndarray
     interfaces: np.ndarray
     anchored: np.ndarray
@@ -621,14 +629,14 @@ class _Built:
     slot_layers: np.ndarray
     interface_levels: np.ndarray
     smooth_info: dict
-    local_points: np.ndarray
-    wedges: np.ndarray
-    cell_zone: np.ndarray
-    cell_layer: np.ndarray
-    cell_column: np.ndarray
-    face_sets: dict
-    topology: object
     exterior_summary: dict
+    local_points: np.ndarray | None = None
+    wedges: np.ndarray | None = None
+    cell_zone: np.ndarray | None = None
+    cell_layer: np.ndarray | None = None
+    cell_column: np.ndarray | None = None
+    face_sets: dict | None = None
+    topology: object = None
 
 
 def _interfaces(xy, local_tri, z_head, walls: Walls, z_ext, settings: CfdSettings):
@@ -739,10 +747,10 @@ def _column_levels(xy, local_tri, z_head, walls: Walls, z_ext, rule: str, settin
 
 
 def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all, rule: str,
-           settings: CfdSettings, previous: _Built | None = None) -> _Built:
-    """Interfaces, levels, wedges, zones and face sets over the active base triangles.
+           settings: CfdSettings, previous: _Built | None = None, with_cells: bool = True) -> _Built:
+    """Interfaces, levels and (``with_cells``) wedges, zones and face sets over the active base triangles.
 
-    With ``previous`` (a build over a superset, during repair) its column
+    With ``previous`` (a layout over a superset, during repair) its column
     heights are kept: the blends and fits are not redone, so the cells that
     stay do not move.
     """
@@ -759,6 +767,10 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
     else:
         interfaces, anchored, levels, slot_layers, interface_levels, smooth_info, exterior_summary = _column_levels(
             xy, local_tri, z_head_all[columns], walls, z_ext_all[columns], rule, settings)
+    layout = _Built(columns, xy, local_tri, interfaces, anchored, levels, slot_layers, interface_levels, smooth_info,
+                    exterior_summary)
+    if not with_cells:
+        return layout
     n_layers = levels.shape[1] - 1
     extruded = extrude_columns(xy, local_tri, levels)
     topology = column_face_topology(extruded.wedges, local_tri, n_layers)
@@ -784,9 +796,9 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
     zn = np.where(inner, cell_zone[np.maximum(nei, 0)], -1)
     edge = inner & ((zo == MEDIUM) != (zn == MEDIUM))
     face_sets["respirator_edge"] = np.column_stack([own[edge], topology.quad_owner_face[edge]]).astype(np.int64)
-    return _Built(columns, local_tri, interfaces, anchored, levels, slot_layers, interface_levels, smooth_info,
-                  extruded.points, extruded.wedges, cell_zone, extruded.cell_layer, extruded.cell_column,
-                  face_sets, topology, exterior_summary)
+    return replace(layout, local_points=extruded.points, wedges=extruded.wedges, cell_zone=cell_zone,
+                   cell_layer=extruded.cell_layer, cell_column=extruded.cell_column, face_sets=face_sets,
+                   topology=topology)
 
 
 def _hole_side(footprint: Footprint, active, local_tri, local_cell_tri, local_face) -> np.ndarray:

@@ -7,7 +7,7 @@ from mesher.demo import demo_cup, demo_face
 from mesher.foam_checks import foam_summary
 from mesher.pipeline import MeshSettings, mesh_two_surfaces
 from mesher.quality import cell_quality
-from mesher.repair import regular_cells
+from mesher.column_checks import column_regular
 from mesher.surface import read_surface
 from mesher.tolerances import CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH, REPAIR_MAX_FOAM_SKEWNESS
 
@@ -22,9 +22,12 @@ def niosh_pair(shared_data):
 
 @pytest.mark.parametrize("grid_mm", [2.0, 1.0])
 def test_cells_screened_as_regular_are_within_the_fluent_limits(niosh_pair, grid_mm):
-    """regular_cells skips the Fluent metrics; a full computation must agree."""
-    mesh = mesh_two_surfaces(*niosh_pair, MeshSettings(grid_mm=grid_mm)).mesh
-    regular = regular_cells(mesh.points, mesh.wedges)
+    """column_regular skips the Fluent metrics; a full computation must agree."""
+    result = mesh_two_surfaces(*niosh_pair, MeshSettings(grid_mm=grid_mm))
+    mesh, n = result.mesh, result.report["counts"]["layers"]
+    # The mesh's own columns: node column * (n + 1) + level, cell triangle * n + layer.
+    regular = column_regular(mesh.points[::n + 1, :2], mesh.wedges[::n, :3] // (n + 1),
+                             mesh.points[:, 2].reshape(-1, n + 1)).ravel()
     assert regular.mean() > 0.3  # the screen saves work at all
     quality = cell_quality(mesh.points, mesh.wedges[regular])
     assert quality.skewness.max() <= CFD_MAX_SKEWNESS
