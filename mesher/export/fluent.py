@@ -53,6 +53,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ExportError
+from ..indexing import index_dtype
 from ..volume import VolumeMesh, faces_to_nodes
 from . import register_format
 
@@ -215,12 +216,15 @@ def _assign_face_sets(mesh: VolumeMesh, topo, n_tri: int) -> tuple[np.ndarray, l
     (interfaces given from the other side, found by node keys).
     """
     n_faces = topo.n_faces
-    set_of_face = np.full(n_faces, -1, dtype=np.int64)
-    owner_code = np.full(5 * mesh.n_cells, -1, dtype=np.int64)
-    owner_code[np.concatenate([topo.tri_owner, topo.quad_owner]).astype(np.int64) * 5
-               + np.concatenate([topo.tri_owner_face, topo.quad_owner_face])] = np.arange(n_faces)
-    tri_keys = quad_keys = None
     names = list(mesh.face_sets)
+    # The narrowest types: this table and the face numbers are the writer's largest arrays.
+    set_of_face = np.full(n_faces, -1, dtype=np.int16 if len(names) < 2 ** 15 else np.int64)
+    face_type = index_dtype(n_faces, 0)
+    owner_code = np.full(5 * mesh.n_cells, -1, dtype=face_type)
+    for owner, local_face, first in ((topo.tri_owner, topo.tri_owner_face, 0),
+                                     (topo.quad_owner, topo.quad_owner_face, n_tri)):
+        owner_code[owner.astype(np.int64) * 5 + local_face] = np.arange(first, first + len(owner), dtype=face_type)
+    tri_keys = quad_keys = None
     for number, name in enumerate(names):
         rows = np.asarray(mesh.face_sets[name], dtype=np.int64).reshape(-1, 2)
         if len(rows) == 0:
@@ -262,8 +266,9 @@ def write_fluent(mesh: VolumeMesh, path: Path) -> None:
 
     # Cells: one contiguous range per zone.
     cell_order = np.argsort(mesh.cell_zone, kind="stable")
-    cell_id = np.empty(n_cells, dtype=np.int64)
+    cell_id = np.empty(n_cells, dtype=index_dtype(0, n_cells + 1))
     cell_id[cell_order] = np.arange(1, n_cells + 1)
+    del cell_order
     zone_counts = np.bincount(mesh.cell_zone, minlength=len(mesh.zone_names))
 
     owner = np.concatenate([topo.tri_owner, topo.quad_owner])
@@ -287,13 +292,20 @@ def write_fluent(mesh: VolumeMesh, path: Path) -> None:
     # Face zone of every face, as (bc code, type, name) groups.
     groups = []  # (face indices, bc code, type name, zone name)
     free_interior = (~boundary) & (set_of_face < 0)
-    owner_zone = mesh.cell_zone[owner]
+    zone_type = np.int8 if len(mesh.zone_names) < 128 else np.int64
+    owner_zone = mesh.cell_zone.astype(zone_type)[owner]
+    face_type = index_dtype(topo.n_faces, 0)
+
+    def members_of(mask):
+        return np.flatnonzero(mask).astype(face_type)
+
     for zone in range(len(mesh.zone_names)):
-        members = np.flatnonzero(free_interior & (owner_zone == zone))
+        members = members_of(free_interior & (owner_zone == zone))
         if len(members):
             groups.append((members, *BC_INTERIOR, f"interior-{fluent_name(mesh.zone_names[zone])}"))
+    del owner_zone, free_interior
     for number, name in enumerate(set_names):
-        members = np.flatnonzero(set_of_face == number)
+        members = members_of(set_of_face == number)
         if len(members) == 0:
             continue
         on_boundary = boundary[members]
@@ -308,7 +320,8 @@ def write_fluent(mesh: VolumeMesh, path: Path) -> None:
                 f"{int((~on_boundary).sum())} interior faces; a Fluent face zone is one or the other"
             )
         groups.append((members, code, type_name, fluent_name(name)))
-    leftover = np.flatnonzero(boundary & (set_of_face < 0))
+    leftover = members_of(boundary & (set_of_face < 0))
+    del set_of_face
     if len(leftover):
         groups.append((leftover, *BC_WALL, "unassigned-boundary"))
     used_names = [g[3] for g in groups] + [e[2] for e in zone_entries]
@@ -323,7 +336,7 @@ def write_fluent(mesh: VolumeMesh, path: Path) -> None:
 
     def face_text(faces, nodes, size, offset):
         """The lines of some faces of one shape (``faces`` index ``nodes``)."""
-        global_faces = faces + offset
+        global_faces = faces.astype(np.int64) + offset
         flip = boundary[global_faces]
         table = np.empty((len(faces), size + 2), dtype=np.int64)
         rows = nodes[faces] + 1
