@@ -310,11 +310,13 @@ def column_cells(xy: np.ndarray, triangles: np.ndarray, levels: np.ndarray, cell
         ``arange(6 s)`` in rows: wedge ``i`` is cell ``cells[i]``.
     """
     n = levels.shape[1] - 1
-    tri = triangles[cells // n]
     layer = cells % n
-    points = np.empty((len(cells), 6, 3))
-    for k in range(3):
-        points[:, (k, k + 3), :2] = xy[tri[:, k]][:, None, :]
-        points[:, k, 2] = levels[tri[:, k], layer]
-        points[:, k + 3, 2] = levels[tri[:, k], layer + 1]
-    return points.reshape(-1, 3), np.arange(6 * len(cells), dtype=np.int64).reshape(-1, 6)
+    columns = triangles[cells // n]  # (s, 3)
+    node = columns * (n + 1) + layer[:, None]  # bottom nodes, as extrude numbers them
+    node = np.concatenate([node, node + 1], axis=1).ravel()  # (6 s,) in wedge order
+    corner = np.concatenate([columns, columns], axis=1).ravel()
+    points = np.empty((len(node), 3))
+    points[:, 0] = np.take(xy[:, 0], corner)
+    points[:, 1] = np.take(xy[:, 1], corner)
+    points[:, 2] = np.take(levels.ravel(), node)
+    return points, np.arange(len(node), dtype=np.int64).reshape(-1, 6)

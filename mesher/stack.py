@@ -29,21 +29,25 @@ its two interfaces are *virtual*:
    ``blend_mm``, to a thin share far away (``virtual_gap_mm`` per air slot,
    ``virtual_wall_mm`` per wall slot), so outside the mask the lower slots
    become a stack of thin layers on the skin (a boundary layer on the head).
-2. **Fit.** Between two consecutive anchors of a column, every interval but
+2. **Steep walls.** Where a wall's interface is steeper along z than
+   ``max_wall_slope`` (5, about 79 degrees; a cup side seen edge-on), it
+   is lowered just enough, by at most four local cells
+   (:mod:`mesher.slope_limit`); the report says where and by how much.
+3. **Fit.** Between two consecutive anchors of a column, every interval but
    the last keeps its blended thickness (at least ``n * min_layer_mm``) and
    the last takes what is left; if too little is left, the others shrink in
    proportion. No interval is ever flat or inverted.
-3. **Zones.** A wall slot is medium where the wall is present at all three
+4. **Zones.** A wall slot is medium where the wall is present at all three
    corners of the base triangle (the medium ends where the shell closes); a slot of air is *deadspace* if some wall
    above it in the column is present and *outside* otherwise. At contact (a
    wall that starts in or at the skin) the gap slot below the wall is medium
    too: the medium touches the skin there, and zone I has no cells. So the
    zones below and above a missing wall join (air on air), and the virtual
    interfaces are plain interior faces.
-4. **Interfaces.** Faces between medium and air are interior face sets of
+5. **Interfaces.** Faces between medium and air are interior face sets of
    kind ``"interface"``: ``respirator_inner`` (air below), ``respirator_outer``
    (air above) and ``respirator_edge`` (side faces where a wall ends).
-5. **Smoothing** (Taubin, along z, lateral neighbours only so the graded
+6. **Smoothing** (Taubin, along z, lateral neighbours only so the graded
    layers stay graded) keeps every interface level fixed, real or virtual;
    only the levels inside the slots move. It is off by default: inside thin
    slots on steep walls it moved levels until its guard (1e-3 mm) stopped
@@ -76,10 +80,11 @@ from .project import RayHits, cast_z_rays, cast_z_rays_each, close_shell_seams, 
 from .repair import RepairLimits, repair_columns
 from .resources import CFD_BYTES_PER_WEDGE, check_memory
 from .respirator import Walls, offset_walls, shell_walls
+from .slope_limit import lower_to_slope
 from .smooth import Smoothing, taubin_smooth_levels
 from .surface import Surface
-from .tolerances import (CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH, MAX_SLOPE, MIN_AIR_GAP_MM,
-                         MIN_LAYER_MM, MIN_WALL_MM)
+from .tolerances import (CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH, MAX_SLOPE, MAX_WALL_SLOPE,
+                         MIN_AIR_GAP_MM, MIN_LAYER_MM, MIN_WALL_MM, WALL_SLOPE_MAX_LOWER_CELLS)
 from .volume import VolumeMesh
 
 #: Layer heights follow interface slopes up to this (|dz/dxy|, about 84 degrees;
@@ -129,6 +134,13 @@ class CfdSettings:
         over which zone III's boundary layers blend into uniform layers.
     min_layer_mm : float
         No layer of a virtual slot is thinner than this.
+    max_wall_slope : float, optional
+        The respirator's interfaces are lowered where they are steeper
+        (|dz/dxy| along a base edge, 5 is about 79 degrees) so that no
+        base edge is: a cup side standing nearly vertical along z otherwise
+        gives sliver cells that every check rejects, and on fine grids their
+        ring cuts the deadspace off (see :mod:`mesher.slope_limit`). None:
+        the walls as found.
     smoothing : Smoothing
     max_slope : float
         Base triangles on which the head is steeper (|dz/dxy|) are left out.
@@ -159,6 +171,7 @@ class CfdSettings:
     min_wall_mm: float = MIN_WALL_MM
     blend_mm: float = 20.0
     min_layer_mm: float = MIN_LAYER_MM
+    max_wall_slope: float | None = MAX_WALL_SLOPE
     smoothing: Smoothing = field(default_factory=lambda: Smoothing(0, vertical=False))
     max_slope: float = MAX_SLOPE
     min_component_cells: int = 8
@@ -185,7 +198,7 @@ class CfdSettings:
             raise ParameterError(f"outside layers {self.outside_layers!r}; expected UniformCount, UniformSpacing or Graded")
         if self.keep_pieces not in ("largest", "all"):
             raise ParameterError(f"keep_pieces {self.keep_pieces!r}; expected 'largest' or 'all'")
-        for name in ("max_skewness", "max_aspect_ratio", "max_squish"):
+        for name in ("max_skewness", "max_aspect_ratio", "max_squish", "max_wall_slope"):
             value = getattr(self, name)
             if value is not None and not (np.isfinite(value) and value > 0):
                 raise ParameterError(f"{name.replace('_', ' ')} {value}; expected a positive number or None")
@@ -205,7 +218,7 @@ class CfdSettings:
         out = {k: getattr(self, k) for k in (
             "grid_mm", "refine_mm", "margin_mm", "exterior_distance_mm", "domain_depth_mm", "gap_layers",
             "wall_layers", "max_walls", "respirator_thickness_mm", "min_gap_mm", "min_wall_mm",
-            "blend_mm", "min_layer_mm", "max_slope", "min_component_cells", "keep_pieces",
+            "blend_mm", "min_layer_mm", "max_wall_slope", "max_slope", "min_component_cells", "keep_pieces",
             "repair", "max_skewness", "max_aspect_ratio", "max_squish")}
         out["bounds_xy"] = None if self.bounds_xy is None else np.asarray(self.bounds_xy, float).tolist()
         out["size_xy"] = None if self.size_xy is None else np.asarray(self.size_xy, float).tolist()
@@ -551,6 +564,11 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
         "frame": {**frame.as_dict(), "turned": flipped},
         "segment_k_mm": bounds.tolist(),
         "exterior_z_mm": built.exterior_summary,
+        "respirator_slope_limit": {
+            "max_wall_slope": settings.max_wall_slope,
+            "columns_lowered": int((built.wall_lowered_mm > 1e-9).sum()),
+            "max_lowered_mm": float(built.wall_lowered_mm.max(initial=0.0)),
+        },
         "counts": {
             "nodes": mesh.n_points,
             "wedges": mesh.n_cells,
@@ -625,6 +643,7 @@ class _Built:
     local_tri: np.ndarray
     interfaces: np.ndarray
     anchored: np.ndarray
+    wall_lowered_mm: np.ndarray
     levels: np.ndarray
     slot_layers: np.ndarray
     interface_levels: np.ndarray
@@ -640,7 +659,8 @@ class _Built:
 
 
 def _interfaces(xy, local_tri, z_head, walls: Walls, z_ext, settings: CfdSettings):
-    """Interface heights (c, 2W + 2), anchors, and the minimum interval thicknesses."""
+    """Interface heights (c, 2W + 2), anchors, slot layers, the boundary-layer blend (c,) and how far
+    slope limiting lowered each column's real interfaces (c,) (mm)."""
     n, w = walls.bottom.shape
     n_if = 2 * w + 2
     slot_layers = np.array([settings.gap_layers, settings.wall_layers] * w + [settings.outside_layers.n_layers(z_ext - z_head)])
@@ -670,13 +690,65 @@ def _interfaces(xy, local_tri, z_head, walls: Walls, z_ext, settings: CfdSetting
         offsets[:, 2 * k + 1] = bottom
         offsets[:, 2 * k + 2] = np.where(real_wall, heights[:, 2 * k + 2] - z_head, bottom + thickness)
     desired = np.where(anchored, heights, z_head[:, None] + offsets)
+    lowered = np.zeros(n)
+    if settings.max_wall_slope is not None:
+        limited = _limit_wall_slopes(desired, anchored, edges, 1.0 / np.sqrt(weights), slot_layers * settings.min_layer_mm,
+                                     settings.max_wall_slope)
+        lowered = np.where(anchored, desired - limited, 0.0).max(axis=1)
+        desired = limited
     # Layers are at least min_layer_mm thick across (along the normal), so a
     # thin layer over a steep interface is taller along z: its cells keep
     # their aspect ratio where the interfaces rise steeply.
     across = np.sqrt(1.0 + np.minimum(_node_slopes(xy, local_tri, desired), MAX_ACROSS_SLOPE) ** 2)
     minimum = slot_layers[None, :] * settings.min_layer_mm * across[:, None]
     near = screened_fill(edges, weights, n, walls.present.any(axis=1), np.ones(n), 0.0, settings.blend_mm)
-    return fit_intervals(desired, anchored, minimum), anchored, slot_layers, near
+    return fit_intervals(desired, anchored, minimum), anchored, slot_layers, near, lowered
+
+
+def _limit_wall_slopes(desired, anchored, edges, lengths, slot_minimum, max_slope):
+    """Lower the respirator's interfaces where they are steeper than ``max_slope`` (see :mod:`mesher.slope_limit`).
+
+    Each interface but the head and the exterior is lowered to the largest
+    field below it with no base edge steeper than ``max_slope``, by at most
+    ``WALL_SLOPE_MAX_LOWER_CELLS`` times the shortest edge at the column;
+    real interfaces are then lifted back where needed to stay above the real
+    one below them (with the slots' minimum thickness between, as far as
+    the real heights allow), so the anchors stay in order and never rise.
+
+    Parameters
+    ----------
+    desired : (c, L) float64
+        Interface heights, the first and last anchored (mm).
+    anchored : (c, L) bool
+    edges : (e, 2) int
+    lengths : (e,) float64
+    slot_minimum : (L - 1,) float64
+        Smallest thickness of each slot (mm).
+    max_slope : float
+
+    Returns
+    -------
+    (c, L) float64
+    """
+    out = desired.copy()
+    out[:, 1:-1] = lower_to_slope(edges, lengths, desired[:, 1:-1], max_slope)
+    # Never lower by more than a few local cells: a larger drop is no steep
+    # wall but a slot whose wall changes between neighbours (the lip in one
+    # column, the cup in the next), which the repair leaves out instead.
+    local = np.full(len(out), np.inf)
+    np.minimum.at(local, edges[:, 0], lengths)
+    np.minimum.at(local, edges[:, 1], lengths)
+    out[:, 1:-1] = np.maximum(out[:, 1:-1], desired[:, 1:-1] - WALL_SLOPE_MAX_LOWER_CELLS * local[:, None])
+    floor = out[:, 0].copy()  # the real interface below: the head first
+    since = np.zeros(len(out))  # the slots' minimum thickness since that interface
+    for k in range(1, out.shape[1] - 1):
+        since += slot_minimum[k - 1]
+        real = anchored[:, k]
+        need = np.minimum(desired[:, k], floor + since)
+        out[real, k] = np.maximum(out[real, k], need[real])
+        floor[real] = out[real, k]
+        since[real] = 0.0
+    return out
 
 
 def _node_slopes(xy: np.ndarray, local_tri: np.ndarray, heights: np.ndarray) -> np.ndarray:
@@ -689,7 +761,7 @@ def _node_slopes(xy: np.ndarray, local_tri: np.ndarray, heights: np.ndarray) -> 
 
 
 def _zone_table(local_tri, walls: Walls) -> np.ndarray:
-    """(t, 2W + 1) int32: zone of each slot of each base triangle (module docstring, rule 3)."""
+    """(t, 2W + 1) int32: zone of each slot of each base triangle (module docstring, rule 4)."""
     w = walls.n_slots
     present = walls.present[local_tri].all(axis=1)  # (t, w)
     contact = (walls.contact & walls.present)[local_tri].all(axis=1)
@@ -719,7 +791,7 @@ def _column_levels(xy, local_tri, z_head, walls: Walls, z_ext, rule: str, settin
         )
     check_memory(len(local_tri) * (settings.max_walls * (settings.gap_layers + settings.wall_layers) + n_out)
                  * CFD_BYTES_PER_WEDGE, "the CFD mesh")
-    interfaces, anchored, slot_layers, near = _interfaces(xy, local_tri, z_head, walls, z_ext, settings)
+    interfaces, anchored, slot_layers, near, lowered = _interfaces(xy, local_tri, z_head, walls, z_ext, settings)
     # Zone III's boundary layers are measured across, along the normal of the
     # surface below them: taller along z where it is steep.
     across = np.sqrt(1.0 + np.minimum(_node_slopes(xy, local_tri, interfaces[:, -2:-1]), MAX_ACROSS_SLOPE) ** 2)
@@ -743,7 +815,7 @@ def _column_levels(xy, local_tri, z_head, walls: Walls, z_ext, rule: str, settin
     interface_levels = np.concatenate([[0], np.cumsum(slot_layers)])
     levels, smooth_info = taubin_smooth_levels(levels, local_tri, tuple(interface_levels), settings.smoothing)
     exterior_summary = {"rule": rule, "min": float(z_ext.min()), "max": float(z_ext.max())}
-    return interfaces, anchored, levels, slot_layers, interface_levels, smooth_info, exterior_summary
+    return interfaces, anchored, lowered, levels, slot_layers, interface_levels, smooth_info, exterior_summary
 
 
 def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all, rule: str,
@@ -762,13 +834,14 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
     if previous is not None:
         rows = np.searchsorted(previous.columns, columns)
         interfaces, anchored, levels = previous.interfaces[rows], previous.anchored[rows], previous.levels[rows]
+        lowered = previous.wall_lowered_mm[rows]
         slot_layers, interface_levels = previous.slot_layers, previous.interface_levels
         smooth_info, exterior_summary = previous.smooth_info, previous.exterior_summary
     else:
-        interfaces, anchored, levels, slot_layers, interface_levels, smooth_info, exterior_summary = _column_levels(
+        interfaces, anchored, lowered, levels, slot_layers, interface_levels, smooth_info, exterior_summary = _column_levels(
             xy, local_tri, z_head_all[columns], walls, z_ext_all[columns], rule, settings)
-    layout = _Built(columns, xy, local_tri, interfaces, anchored, levels, slot_layers, interface_levels, smooth_info,
-                    exterior_summary)
+    layout = _Built(columns, xy, local_tri, interfaces, anchored, lowered, levels, slot_layers, interface_levels,
+                    smooth_info, exterior_summary)
     if not with_cells:
         return layout
     n_layers = levels.shape[1] - 1

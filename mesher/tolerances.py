@@ -73,6 +73,13 @@ REGULAR_MAX_HEIGHT_CELLS = 3.0
 
 # --------------------------------------------------------------------------- CFD stack (mesher.stack)
 
+#: Steepest respirator interface along a base edge of the CFD stack (|dz/dxy|, about 79 degrees):
+#: steeper cup sides are lowered to it (mesher.slope_limit). At 4 (76 degrees) and 5 the refined
+#: NIOSH mask case keeps its deadspace; at 8 a ring of sliver cells still cut it off at 0.47 mm cells.
+MAX_WALL_SLOPE = 5.0
+#: ... by at most this many local cell sizes: a larger drop is a slot changing walls between
+#: neighbouring columns, not a steep wall (4 keeps the deadspace at 0.59 mm cells, 2 does not).
+WALL_SLOPE_MAX_LOWER_CELLS = 4.0
 #: Fluent limits the CFD repair holds every cell to, better than the paper's
 #: mesh (skewness 0.945, aspect ratio 342, squish 0.975).
 CFD_MAX_SKEWNESS = 0.94

@@ -43,6 +43,12 @@ def add_arguments(parser) -> None:
                       help="wall thickness of an open respirator surface (default 3 mm)")
     resp.add_argument("--max-walls", type=positive_int, metavar="N",
                       help="walls one column can hold, counted from the top (default 2: lip and cup)")
+    steep = resp.add_mutually_exclusive_group()
+    steep.add_argument("--max-wall-slope", type=positive_float, metavar="S",
+                       help="lower the respirator where it is steeper than |dz/dxy| = S along z (default 5, "
+                            "about 79 degrees): nearly vertical cup sides otherwise give sliver cells")
+    steep.add_argument("--keep-steep-walls", action="store_true",
+                       help="mesh the respirator's walls exactly as found, however steep")
     opts = parser.add_argument_group("meshing")
     opts.add_argument("--smooth", type=int, metavar="N", help="Taubin iterations (default 10, 0 = off)")
     opts.add_argument("--no-repair", action="store_true", help="keep the cells checkMesh would reject")
@@ -59,7 +65,8 @@ def settings_from_args(args):
     for arg, key in (("grid", "grid_mm"), ("refine", "refine_mm"), ("margin", "margin_mm"),
                      ("exterior_distance", "exterior_distance_mm"), ("domain_depth", "domain_depth_mm"),
                      ("gap_layers", "gap_layers"), ("wall_layers", "wall_layers"),
-                     ("thickness", "respirator_thickness_mm"), ("max_walls", "max_walls")):
+                     ("thickness", "respirator_thickness_mm"), ("max_walls", "max_walls"),
+                     ("max_wall_slope", "max_wall_slope")):
         value = getattr(args, arg)
         if value is not None:
             changes[key] = value
@@ -78,6 +85,8 @@ def settings_from_args(args):
         changes["smoothing"] = Smoothing(args.smooth, vertical=False)
     if args.no_repair:
         changes["repair"] = False
+    if args.keep_steep_walls:
+        changes["max_wall_slope"] = None
     return CfdSettings(**{**base.__dict__, **changes})
 
 
@@ -102,6 +111,10 @@ def run(args) -> int:
     print(f"{c['wedges']:,} wedges, {c['nodes']:,} nodes, {c['layers']} layers {c['slot_layers']} over "
           f"{a['meshed']:.0f} mm^2 in {sum(report['seconds'].values()):.2f} s -> {args.output} ({written.name})")
     print(f"zones: {zones}; respirator columns {c['respirator_columns']}")
+    limit = report["respirator_slope_limit"]
+    if limit["columns_lowered"]:
+        print(f"respirator lowered by up to {limit['max_lowered_mm']:.2f} mm in {limit['columns_lowered']:,} columns "
+              f"where it was steeper than slope {limit['max_wall_slope']:g} (--keep-steep-walls: as found)")
     left = {k: round(v) for k, v in a.items() if k not in ("meshed", "segment_k") and v > 0}
     if left:
         print("left out (mm^2): " + ", ".join(f"{k} {v}" for k, v in left.items()))
