@@ -43,7 +43,7 @@ HEAD = DATA / "headforms" / "niosh_medium_20k.stl"
 MASK = DATA / "respirators" / "invert_m_on_niosh_medium.stl"
 
 #: Refinement factors of the scaling run; wedges grow like factor^3.
-SCALING_FACTORS = (1.0, 1.5, 2.0, 2.5, 3.0, 3.4)
+SCALING_FACTORS = (1.0, 1.5, 2.0, 2.5, 3.0, 3.45)
 
 
 def refined_paper_settings(factor: float):
