@@ -9,14 +9,15 @@ from .errors import ParameterError
 
 #: Bytes held per wedge through meshing and VTU export with quality data (nodes,
 #: wedges, faces, metrics, report): peak RSS over wedges on the NIOSH case,
-#: 5 layers (benchmarks/bench_mesh.py: 705 MB for 1.12 M wedges), rounded up.
-BYTES_PER_WEDGE = 700
+#: 5 layers (benchmarks/bench_mesh.py --grids 0.25: 577 MB for 1.12 M wedges,
+#: start-up included), rounded up.
+BYTES_PER_WEDGE = 550
 #: Bytes per wedge of the multi-zone CFD mesh (mesher.stack) through meshing
 #: and Fluent export: peak RSS over wedges of the paper's case refined 3 to
-#: 4.25 times (benchmarks/bench_cfd.py: 1366 MiB for 3.53 M and 3590 MiB for
-#: 9.78 M wedges, 385 to 406 bytes each), with a margin for meshes whose
-#: first build the repair cuts by more.
-CFD_BYTES_PER_WEDGE = 600
+#: 3.45 times (benchmarks/bench_cfd.py: 1651 MiB for 6.86 M and 2358 MiB for
+#: 10.34 M wedges, 239 to 252 bytes each), with a margin for cases whose
+#: repair leaves more out (the estimate counts the columns before it).
+CFD_BYTES_PER_WEDGE = 400
 #: Bytes per lattice node during ray casting and column selection.
 BYTES_PER_LATTICE_NODE = 200
 
