@@ -31,7 +31,7 @@ its two interfaces are *virtual*:
    become a stack of thin layers on the skin (a boundary layer on the head).
 2. **Steep walls.** Where a wall's interface is steeper along z than
    ``max_wall_slope`` (5, about 79 degrees; a cup side seen edge-on), it
-   is lowered just enough, by at most four local cells
+   is lowered just enough, by at most four local cells and 2.5 mm
    (:mod:`mesher.slope_limit`); the report says where and by how much.
 3. **Fit.** Between two consecutive anchors of a column, every interval but
    the last keeps its blended thickness (at least ``n * min_layer_mm``) and
@@ -84,7 +84,8 @@ from .slope_limit import lower_to_slope
 from .smooth import Smoothing, taubin_smooth_levels
 from .surface import Surface
 from .tolerances import (CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH, MAX_SLOPE, MAX_WALL_SLOPE,
-                         MIN_AIR_GAP_MM, MIN_LAYER_MM, MIN_WALL_MM, WALL_SLOPE_MAX_LOWER_CELLS)
+                         MIN_AIR_GAP_MM, MIN_LAYER_MM, MIN_WALL_MM, WALL_SLOPE_MAX_LOWER_CELLS,
+                         WALL_SLOPE_MAX_LOWER_MM)
 from .volume import VolumeMesh
 
 #: Layer heights follow interface slopes up to this (|dz/dxy|, about 84 degrees;
@@ -566,8 +567,9 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
         "exterior_z_mm": built.exterior_summary,
         "respirator_slope_limit": {
             "max_wall_slope": settings.max_wall_slope,
-            "columns_lowered": int((built.wall_lowered_mm > 1e-9).sum()),
-            "max_lowered_mm": float(built.wall_lowered_mm.max(initial=0.0)),
+            "columns_lowered": int((built.wall_lowered_mm[:, 0] > 1e-9).sum()),
+            "max_lowered_mm": float(built.wall_lowered_mm[:, 0].max(initial=0.0)),
+            "max_lowered_across_mm": float(built.wall_lowered_mm[:, 1].max(initial=0.0)),
         },
         "counts": {
             "nodes": mesh.n_points,
@@ -634,8 +636,10 @@ def _first_above(hits: RayHits, floor: np.ndarray) -> np.ndarray:
 class _Built:
     """Columns of the stack and, once built, their wedges (local frame).
 
-    The fields from ``local_points`` on are None in a layout without cells
-    (see :func:`mesher.repair.repair_columns`).
+    ``wall_lowered_mm`` (c, 2) is how far the steep-wall rule lowered each
+    column's real interfaces, along z and across the wall. The fields from
+    ``local_points`` on are None in a layout without cells (see
+    :func:`mesher.repair.repair_columns`).
     """
 
     columns: np.ndarray
@@ -660,7 +664,7 @@ class _Built:
 
 def _interfaces(xy, local_tri, z_head, walls: Walls, z_ext, settings: CfdSettings):
     """Interface heights (c, 2W + 2), anchors, slot layers, the boundary-layer blend (c,) and how far
-    slope limiting lowered each column's real interfaces (c,) (mm)."""
+    slope limiting lowered each column's real interfaces (c, 2): along z and across the wall (mm)."""
     n, w = walls.bottom.shape
     n_if = 2 * w + 2
     slot_layers = np.array([settings.gap_layers, settings.wall_layers] * w + [settings.outside_layers.n_layers(z_ext - z_head)])
@@ -690,11 +694,14 @@ def _interfaces(xy, local_tri, z_head, walls: Walls, z_ext, settings: CfdSetting
         offsets[:, 2 * k + 1] = bottom
         offsets[:, 2 * k + 2] = np.where(real_wall, heights[:, 2 * k + 2] - z_head, bottom + thickness)
     desired = np.where(anchored, heights, z_head[:, None] + offsets)
-    lowered = np.zeros(n)
+    lowered = np.zeros((n, 2))
     if settings.max_wall_slope is not None:
         limited = _limit_wall_slopes(desired, anchored, edges, 1.0 / np.sqrt(weights), slot_layers * settings.min_layer_mm,
                                      settings.max_wall_slope)
-        lowered = np.where(anchored, desired - limited, 0.0).max(axis=1)
+        drop = np.where(anchored, desired - limited, 0.0)
+        # Across the wall: the drop over sqrt(1 + slope^2) of the interface as found.
+        slopes = np.column_stack([_node_slopes(xy, local_tri, desired[:, k:k + 1]) for k in range(n_if)])
+        lowered = np.stack([drop.max(axis=1), (drop / np.sqrt(1.0 + slopes ** 2)).max(axis=1)], axis=1)
         desired = limited
     # Layers are at least min_layer_mm thick across (along the normal), so a
     # thin layer over a steep interface is taller along z: its cells keep
@@ -710,7 +717,8 @@ def _limit_wall_slopes(desired, anchored, edges, lengths, slot_minimum, max_slop
 
     Each interface but the head and the exterior is lowered to the largest
     field below it with no base edge steeper than ``max_slope``, by at most
-    ``WALL_SLOPE_MAX_LOWER_CELLS`` times the shortest edge at the column;
+    ``WALL_SLOPE_MAX_LOWER_CELLS`` times the shortest edge at the column and
+    at most ``WALL_SLOPE_MAX_LOWER_MM``;
     real interfaces are then lifted back where needed to stay above the real
     one below them (with the slots' minimum thickness between, as far as
     the real heights allow), so the anchors stay in order and never rise.
@@ -731,14 +739,16 @@ def _limit_wall_slopes(desired, anchored, edges, lengths, slot_minimum, max_slop
     (c, L) float64
     """
     out = desired.copy()
-    out[:, 1:-1] = lower_to_slope(edges, lengths, desired[:, 1:-1], max_slope)
-    # Never lower by more than a few local cells: a larger drop is no steep
-    # wall but a slot whose wall changes between neighbours (the lip in one
-    # column, the cup in the next), which the repair leaves out instead.
+    # Never lower by more than a few local cells, nor by more than
+    # WALL_SLOPE_MAX_LOWER_MM: along a wall this steep that is a fraction of
+    # it across (the drop over sqrt(1 + slope^2)); where a slot's wall changes
+    # between neighbours (the lip in one column, the cup in the next) the
+    # drop would be deeper, and the repair judges what is left.
     local = np.full(len(out), np.inf)
     np.minimum.at(local, edges[:, 0], lengths)
     np.minimum.at(local, edges[:, 1], lengths)
-    out[:, 1:-1] = np.maximum(out[:, 1:-1], desired[:, 1:-1] - WALL_SLOPE_MAX_LOWER_CELLS * local[:, None])
+    cap = np.minimum(WALL_SLOPE_MAX_LOWER_CELLS * local, WALL_SLOPE_MAX_LOWER_MM)
+    out[:, 1:-1] = np.maximum(lower_to_slope(edges, lengths, desired[:, 1:-1], max_slope), desired[:, 1:-1] - cap[:, None])
     floor = out[:, 0].copy()  # the real interface below: the head first
     since = np.zeros(len(out))  # the slots' minimum thickness since that interface
     for k in range(1, out.shape[1] - 1):

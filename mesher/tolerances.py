@@ -77,9 +77,10 @@ REGULAR_MAX_HEIGHT_CELLS = 3.0
 #: steeper cup sides are lowered to it (mesher.slope_limit). At 4 (76 degrees) and 5 the refined
 #: NIOSH mask case keeps its deadspace; at 8 a ring of sliver cells still cut it off at 0.47 mm cells.
 MAX_WALL_SLOPE = 5.0
-#: ... by at most this many local cell sizes: a larger drop is a slot changing walls between
-#: neighbouring columns, not a steep wall (4 keeps the deadspace at 0.59 mm cells, 2 does not).
+#: ... by at most this many local cell sizes and this many mm along z (on a wall of slope 5, 2.5 mm
+#: along z is 0.5 mm across it). 4 cells keep the deadspace at 0.58 mm cells, 2 do not.
 WALL_SLOPE_MAX_LOWER_CELLS = 4.0
+WALL_SLOPE_MAX_LOWER_MM = 2.5
 #: Fluent limits the CFD repair holds every cell to, better than the paper's
 #: mesh (skewness 0.945, aspect ratio 342, squish 0.975).
 CFD_MAX_SKEWNESS = 0.94

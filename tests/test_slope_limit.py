@@ -81,5 +81,6 @@ def test_steep_cup_sides_no_longer_cut_the_deadspace_off_on_a_fine_grid(niosh_pa
     assert deadspace["limited"] == pytest.approx(deadspace["coarse"], rel=0.05)
     assert deadspace["as_found"] < 0.6 * deadspace["coarse"]
     report = limited.report["respirator_slope_limit"]
-    assert report["columns_lowered"] > 0 and report["max_lowered_mm"] <= 4.0 * 1.0 + 1e-9
+    assert report["columns_lowered"] > 0 and report["max_lowered_mm"] <= 2.5 + 1e-9
+    assert report["max_lowered_across_mm"] <= report["max_lowered_mm"]
     assert limited.report["fluent_checks"]["max_skewness"] <= 0.94

@@ -292,6 +292,17 @@ def test_cfd_command_bad_refine_and_preset(tmp_path, shared_data, capsys):
     settings = settings_from_args(args)
     assert settings.size_xy == (232.0, 251.0) and settings.grid_mm == 4.0 and settings.refine_mm == 2.0
     assert settings.domain_depth_mm == 160.0 and settings.outside_layers.n == 26
+    assert (settings.max_skewness, settings.max_aspect_ratio, settings.max_squish, settings.max_wall_slope) == (
+        0.94, 300.0, 0.95, 5.0)
+    args = build_parser().parse_args(["cfd", "h.stl", "r.stl", "-o", "x.msh", "--max-cell-skewness", "0.9",
+                                      "--max-aspect-ratio", "200", "--max-squish", "0.9", "--keep-steep-walls"])
+    settings = settings_from_args(args)
+    assert (settings.max_skewness, settings.max_aspect_ratio, settings.max_squish, settings.max_wall_slope) == (
+        0.9, 200.0, 0.9, None)
+    args = build_parser().parse_args(["cfd", "h.stl", "r.stl", "-o", "x.msh", "--max-wall-slope", "3"])
+    assert settings_from_args(args).max_wall_slope == 3.0
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["cfd", "h.stl", "r.stl", "-o", "x.msh", "--max-wall-slope", "3", "--keep-steep-walls"])
 
 
 def test_seeded_volumes_and_topology_equal_the_generic_ones():

@@ -52,6 +52,12 @@ def add_arguments(parser) -> None:
     opts = parser.add_argument_group("meshing")
     opts.add_argument("--smooth", type=int, metavar="N", help="Taubin iterations (default 10, 0 = off)")
     opts.add_argument("--no-repair", action="store_true", help="keep the cells checkMesh would reject")
+    opts.add_argument("--max-cell-skewness", type=positive_float, metavar="S",
+                      help="leave out cells beyond this Fluent equiangle skewness (default 0.94)")
+    opts.add_argument("--max-aspect-ratio", type=positive_float, metavar="A",
+                      help="leave out cells beyond this Fluent aspect ratio (default 300)")
+    opts.add_argument("--max-squish", type=positive_float, metavar="Q",
+                      help="leave out cells beyond this Fluent squish (default 0.95)")
     opts.add_argument("--units", choices=("mm", "cm", "m"), default="mm", help="units of the surface files (default mm)")
 
 
@@ -66,7 +72,8 @@ def settings_from_args(args):
                      ("exterior_distance", "exterior_distance_mm"), ("domain_depth", "domain_depth_mm"),
                      ("gap_layers", "gap_layers"), ("wall_layers", "wall_layers"),
                      ("thickness", "respirator_thickness_mm"), ("max_walls", "max_walls"),
-                     ("max_wall_slope", "max_wall_slope")):
+                     ("max_wall_slope", "max_wall_slope"), ("max_cell_skewness", "max_skewness"),
+                     ("max_aspect_ratio", "max_aspect_ratio"), ("max_squish", "max_squish")):
         value = getattr(args, arg)
         if value is not None:
             changes[key] = value
@@ -113,7 +120,8 @@ def run(args) -> int:
     print(f"zones: {zones}; respirator columns {c['respirator_columns']}")
     limit = report["respirator_slope_limit"]
     if limit["columns_lowered"]:
-        print(f"respirator lowered by up to {limit['max_lowered_mm']:.2f} mm in {limit['columns_lowered']:,} columns "
+        print(f"respirator lowered by up to {limit['max_lowered_mm']:.2f} mm along z "
+              f"({limit['max_lowered_across_mm']:.2f} mm across the wall) in {limit['columns_lowered']:,} columns "
               f"where it was steeper than slope {limit['max_wall_slope']:g} (--keep-steep-walls: as found)")
     left = {k: round(v) for k, v in a.items() if k not in ("meshed", "segment_k") and v > 0}
     if left:
