@@ -136,50 +136,6 @@ def _block_checks(points_t, cc_t, nodes, own, nei):
     return sv_mag / fd, non_orth
 
 
-def _run_face_blocks(points, wedges, topology: FaceTopology, cells, consume) -> None:
-    """Compute the face checks block by block on two threads; ``consume(own, nei, skew, non_orth)`` each block in order."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    groups = []
-    for nodes, own, nei in ((topology.tri_nodes, topology.tri_owner, topology.tri_neighbour),
-                            (topology.quad_nodes, topology.quad_owner, topology.quad_neighbour)):
-        if cells is not None:
-            keep = cells[own] | ((nei >= 0) & cells[np.maximum(nei, 0)])
-            nodes, own, nei = nodes[keep], own[keep], nei[keep]
-        groups.append((nodes, own, nei))
-    points_t = np.ascontiguousarray(points.T)
-    # Centroids of the cells the faces touch, indexed by cell id (component-first).
-    cc_t = np.zeros((3, len(wedges)))
-    if cells is None:
-        needed = None  # every cell, in order: blocks are slices
-    else:
-        touched = np.zeros(len(wedges), dtype=bool)
-        for _, own, nei in groups:
-            touched[own] = True
-            touched[nei[nei >= 0]] = True
-        needed = np.flatnonzero(touched)
-    n_needed = len(wedges) if needed is None else len(needed)
-
-    def rows(start):
-        return slice(start, start + BLOCK_FACES) if needed is None else needed[start:start + BLOCK_FACES]
-
-    jobs = [(nodes[start:start + BLOCK_FACES], own[start:start + BLOCK_FACES], nei[start:start + BLOCK_FACES])
-            for nodes, own, nei in groups for start in range(0, len(nodes), BLOCK_FACES)]
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        starts = range(0, n_needed, BLOCK_FACES)
-        for start, centres in zip(starts, pool.map(lambda s: _wedge_centroids_t(points_t, wedges[rows(s)]), starts)):
-            cc_t[:, rows(start)] = centres
-        # Two blocks in flight at most: results are consumed as they come.
-        pending = []
-        for job in jobs:
-            pending.append((job, pool.submit(_block_checks, points_t, cc_t, *job)))
-            if len(pending) > 2:
-                done, future = pending.pop(0)
-                consume(done[1], done[2], *future.result())
-        for done, future in pending:
-            consume(done[1], done[2], *future.result())
-
-
 def foam_face_checks(points: np.ndarray, wedges: np.ndarray, topology: FaceTopology | None = None,
                      cells: np.ndarray | None = None) -> FoamFaceChecks:
     """OpenFOAM's skewness and non-orthogonality of every face.
@@ -194,12 +150,31 @@ def foam_face_checks(points: np.ndarray, wedges: np.ndarray, topology: FaceTopol
         Check only the faces of these cells (both sides of each face are
         still used); by default every face.
     """
-    parts = []
-    _run_face_blocks(points, wedges, topology or face_topology(wedges), cells, lambda *block: parts.append(block))
-    if not parts:
+    from concurrent.futures import ThreadPoolExecutor
+
+    topology = topology or face_topology(wedges)
+    jobs = []
+    for nodes, own, nei in ((topology.tri_nodes, topology.tri_owner, topology.tri_neighbour),
+                            (topology.quad_nodes, topology.quad_owner, topology.quad_neighbour)):
+        if cells is not None:
+            keep = cells[own] | ((nei >= 0) & cells[np.maximum(nei, 0)])
+            nodes, own, nei = nodes[keep], own[keep], nei[keep]
+        jobs += [(nodes[start:start + BLOCK_FACES], own[start:start + BLOCK_FACES], nei[start:start + BLOCK_FACES])
+                 for start in range(0, len(nodes), BLOCK_FACES)]
+    if not jobs:
         empty = np.zeros(0)
         return FoamFaceChecks(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), empty, empty)
-    return FoamFaceChecks(*(np.concatenate([part[i] for part in parts]) for i in range(4)))
+    points_t = np.ascontiguousarray(points.T)
+    # Centroids of the cells the faces touch, indexed by cell id (component-first).
+    needed = np.unique(np.concatenate([np.concatenate([own, nei[nei >= 0]]) for _, own, nei in jobs]))
+    cc_t = np.zeros((3, len(wedges)))
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        blocks = [needed[start:start + BLOCK_FACES] for start in range(0, len(needed), BLOCK_FACES)]
+        for rows, centres in zip(blocks, pool.map(lambda r: _wedge_centroids_t(points_t, wedges[r]), blocks)):
+            cc_t[:, rows] = centres
+        results = list(pool.map(lambda job: _block_checks(points_t, cc_t, *job), jobs))
+    return FoamFaceChecks(np.concatenate([job[1] for job in jobs]), np.concatenate([job[2] for job in jobs]),
+                          np.concatenate([r[0] for r in results]), np.concatenate([r[1] for r in results]))
 
 
 def foam_aspect_ratio(points: np.ndarray, wedges: np.ndarray, topology: FaceTopology | None = None) -> np.ndarray:

@@ -14,7 +14,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from .edges import edge_incidence
+from .edges import edge_slots
 
 
 def consistent_winding(points: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, int]:
@@ -45,12 +45,8 @@ def consistent_winding(points: np.ndarray, triangles: np.ndarray) -> tuple[np.nd
     m = len(triangles)
     if m == 0:
         return triangles, 0
-    _, inverse, counts = edge_incidence(triangles, len(points))
-    flat = inverse.ravel()
-    order = np.argsort(flat, kind="stable")
-    shared = counts[flat[order]] == 2
-    first = order[shared][0::2]
-    second = order[shared][1::2]
+    first_slot, second_slot, counts = edge_slots(triangles)
+    first, second = first_slot[counts == 2], second_slot[counts == 2]
     t1, t2 = first // 3, second // 3
     # Direction of the edge in each triangle: does it go from lower to higher vertex index?
     tail = triangles.ravel()
@@ -73,7 +69,7 @@ def consistent_winding(points: np.ndarray, triangles: np.ndarray) -> tuple[np.nd
     area = np.linalg.norm(normals, axis=1)
     signed_volume = np.einsum("ij,ij->i", p[:, 0], normals) / 6.0 * np.where(flip, -1.0, 1.0)
     on_boundary = np.zeros(m, dtype=bool)
-    on_boundary[order[counts[flat[order]] == 1] // 3] = True
+    on_boundary[first_slot[counts == 1] // 3] = True
     closed = np.bincount(piece, weights=on_boundary.astype(float)) == 0
     inward = np.bincount(piece, weights=signed_volume) < 0
     mostly_flipped = np.bincount(piece, weights=np.where(flip, area, -area)) > 0

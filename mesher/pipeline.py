@@ -26,11 +26,11 @@ from .repair import RepairLimits, repair_columns
 from .resources import BYTES_PER_WEDGE, check_memory
 from .smooth import Smoothing, taubin_smooth_levels
 from .stages import Cancelled, StageClock
-
-__all__ = ["Cancelled", "MeshResult", "MeshSettings", "mesh_two_surfaces", "resolve_frame"]
 from .surface import Surface
 from .tolerances import MAX_SLOPE, MIN_THICKNESS_MM
 from .volume import VolumeMesh
+
+__all__ = ["Cancelled", "MeshResult", "MeshSettings", "mesh_two_surfaces", "resolve_frame"]
 
 
 @dataclass(frozen=True)

@@ -67,14 +67,13 @@ from typing import Callable
 import numpy as np
 
 from . import __version__
-from .edges import edge_incidence, split_keys
+from .edges import edge_incidence, edge_slots, split_keys
 from .errors import MesherError, NoVolumeError, ParameterError
 from .extrude import EDGE_TO_FACE, column_face_topology, column_wedge_volumes, extrude_columns
 from .footprint import Footprint, refinement_levels, segment_k, triangle_components
 from .frame import Frame
 from .indexing import unique_bounded
 from .levels import Graded, UniformCount, UniformSpacing, column_levels
-from .stages import StageClock
 from .pipeline import dual_areas, keep_pieces, resolve_frame, surface_summary, triangle_slopes
 from .project import RayHits, cast_z_rays, cast_z_rays_each, close_shell_seams, surface_orientation
 from .repair import RepairLimits, repair_columns
@@ -82,6 +81,7 @@ from .resources import CFD_BYTES_PER_WEDGE, check_memory
 from .respirator import Walls, offset_walls, shell_walls
 from .slope_limit import lower_to_slope
 from .smooth import Smoothing, taubin_smooth_levels
+from .stages import StageClock
 from .surface import Surface
 from .tolerances import (CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH, MAX_SLOPE, MAX_WALL_SLOPE,
                          MIN_AIR_GAP_MM, MIN_LAYER_MM, MIN_WALL_MM, WALL_SLOPE_MAX_LOWER_CELLS,
@@ -903,15 +903,12 @@ def _hole_side(footprint: Footprint, active, local_tri, local_cell_tri, local_fa
     np.logical_or.at(touches, labels, on_border[tri[inactive]].any(axis=1))
     hole_tri = np.zeros(len(tri), dtype=bool)
     hole_tri[inactive] = ~touches[labels]
-    # The footprint triangle across each lateral face's edge.
-    keys, inverse, counts = edge_incidence(tri, n_nodes)
-    flat = inverse.ravel()
-    order = np.argsort(flat, kind="stable")
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    first_use = order[starts] // 3
-    second_use = np.where(counts >= 2, order[np.minimum(starts + 1, len(order) - 1)] // 3, -1)
+    # The footprint triangle across each edge slot (3 * triangle + local edge).
+    first, second, _ = edge_slots(tri)
+    paired = second >= 0
+    across = np.full(3 * len(tri), -1, dtype=np.int64)
+    across[first[paired]] = second[paired] // 3
+    across[second[paired]] = first[paired] // 3
     global_tri = np.flatnonzero(active)[local_cell_tri]
-    local_edge = np.searchsorted(EDGE_TO_FACE, local_face)
-    e = inverse[global_tri, local_edge]
-    other = np.where(first_use[e] == global_tri, second_use[e], first_use[e])
+    other = across[3 * global_tri + np.searchsorted(EDGE_TO_FACE, local_face)]
     return (other >= 0) & hole_tri[np.maximum(other, 0)]
