@@ -38,7 +38,7 @@ def main(argv=None) -> int:
         parser.error(f"--size {args.size!r}: expected WIDTHxHEIGHT, e.g. 1280x800")
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         print("pentamesh-gui: error: no display (DISPLAY is not set); run it on a desktop, "
-              "or headless under `xvfb-run -a python3 -m app`", file=sys.stderr)
+              "or headless under `xvfb-run -a .venv/bin/pentamesh-gui`", file=sys.stderr)
         return 2
 
     import open3d.visualization.gui as gui

@@ -6,9 +6,12 @@
   (an inverted wedge stops it with ``nonpositive jacobian``).
 - :func:`vtk_read_volumes`: VTK's own reader and cell-size filter on a ``.vtu``.
 
-A missing program raises :class:`JudgeUnavailable`, so a test that uses a judge
-fails (never skips) on a machine without it; ``scripts/install.sh`` installs
-them all.
+A missing program skips the test that needs it, with the reason (the program
+and how to install it), on a machine without the judges (``pip install .``
+alone, Windows, macOS). Where judges are required (``CI`` or
+``PENTAMESH_REQUIRE_JUDGES`` set, as ``.ci/run`` does) a missing program
+raises :class:`JudgeUnavailable` instead, so the test fails and never skips.
+``scripts/install.sh`` installs them all.
 """
 
 from __future__ import annotations
@@ -37,10 +40,24 @@ class JudgeUnavailable(RuntimeError):
     """A judge program is not installed (run scripts/install.sh)."""
 
 
+def judges_required() -> bool:
+    """True where a missing judge must fail the test (CI, or ``PENTAMESH_REQUIRE_JUDGES=1``)."""
+    return any(os.environ.get(name, "").lower() not in ("", "0", "false") for name in ("CI", "PENTAMESH_REQUIRE_JUDGES"))
+
+
+def unavailable(reason: str):
+    """Raise :class:`JudgeUnavailable` where judges are required, else skip the test with ``reason``."""
+    if judges_required():
+        raise JudgeUnavailable(reason)
+    import pytest
+
+    pytest.skip(f"judge not installed: {reason}")
+
+
 def _require(program: str) -> str:
     found = shutil.which(program)
     if found is None:
-        raise JudgeUnavailable(f"{program} is not installed (PATH={os.environ.get('PATH', '')}); run scripts/install.sh")
+        unavailable(f"{program} is not installed (PATH={os.environ.get('PATH', '')}); run scripts/install.sh")
     return found
 
 
@@ -234,7 +251,7 @@ def checkmesh(mesh_file, converter: str, workdir, all_geometry: bool = False,
     convert = _require(converter)
     check = _require("checkMesh")
     if not Path(FOAM_ETC, "controlDict").is_file():
-        raise JudgeUnavailable(f"{FOAM_ETC}/controlDict is missing; install the Debian package openfoam")
+        unavailable(f"{FOAM_ETC}/controlDict is missing; install the Debian package openfoam")
     mesh_file = Path(mesh_file).resolve()
     case = make_foam_case(Path(workdir).resolve())
     env = foam_environment()
@@ -427,7 +444,7 @@ def vtk_read_volumes(path) -> np.ndarray:
         from vtkmodules.vtkFiltersVerdict import vtkCellSizeFilter
         from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
     except ImportError as exc:  # pragma: no cover - CI installs vtk
-        raise JudgeUnavailable(f"the vtk Python package is not installed ({exc})") from None
+        unavailable(f"the vtk Python package is not installed ({exc})")
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(path)

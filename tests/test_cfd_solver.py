@@ -17,7 +17,7 @@ import subprocess
 
 import numpy as np
 import pytest
-from judges import JUDGE_TIMEOUT_S, foam_environment, make_foam_case
+from judges import JUDGE_TIMEOUT_S, foam_environment, make_foam_case, unavailable
 
 from mesher.export import write_mesh
 from mesher.stack import CfdSettings, mesh_cfd
@@ -80,7 +80,7 @@ def _patch_names(case) -> list[str]:
 def converted_case(shared_data, tmp_path_factory):
     for program in ("fluent3DMeshToFoam", "potentialFoam"):
         if shutil.which(program) is None:
-            raise FileNotFoundError(f"{program} is not installed; run scripts/install.sh")
+            unavailable(f"{program} is not installed; run scripts/install.sh")
     head = read_surface(shared_data / "headforms" / "niosh_medium_20k.stl")
     mask = read_surface(shared_data / "respirators" / "invert_m_on_niosh_medium.stl")
     mesh = mesh_cfd(head, mask, CfdSettings(grid_mm=8.0, refine_mm=4.0)).mesh

@@ -1,7 +1,7 @@
 """The real window under Xvfb, driven with xdotool like a user.
 
 Starts its own Xvfb (CI installs xvfb, mesa-vulkan-drivers, xdotool and
-imagemagick; a missing tool fails the test rather than skipping it), starts
+imagemagick; a missing tool skips the test with its reason, or fails it in CI), starts
 ``python -m app`` on the demo, places three landmarks by clicking, types a
 depth, presses Generate, undoes, and checks the app's state through its test
 hook (``PENTAMESH_TEST_STATE``) and a screenshot. Every wait is bounded.
@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from app.headless import start_xvfb, stop_xvfb
+from judges import unavailable
 
 pytestmark = pytest.mark.gui
 
@@ -44,7 +45,7 @@ def _wait(predicate, timeout, what, proc=None):
 def display():
     missing = [t for t in TOOLS if shutil.which(t) is None]
     if missing:
-        pytest.fail(f"GUI test needs {', '.join(missing)} (apt: xvfb xdotool imagemagick mesa-vulkan-drivers)")
+        unavailable(f"GUI test needs {', '.join(missing)} (apt: xvfb xdotool imagemagick mesa-vulkan-drivers)")
     xvfb, name = start_xvfb(1600, 1000, first=140)
     try:
         yield name

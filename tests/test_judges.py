@@ -18,6 +18,7 @@ from judges import (
     foam_available,
     run_calculix,
     static_step,
+    unavailable,
     vtk_read_volumes,
 )
 from synthetic import block_wedge_mesh, inverted
@@ -65,7 +66,8 @@ def test_block_mesh_is_what_the_judges_are_given():
 # ---------------------------------------------------------------- OpenFOAM checkMesh
 
 def test_foam_is_installed():
-    assert foam_available(), "OpenFOAM (gmshToFoam, checkMesh) missing: run scripts/install.sh"
+    if not foam_available():
+        unavailable("OpenFOAM (gmshToFoam, checkMesh) missing: run scripts/install.sh")
 
 
 def test_checkmesh_passes_a_good_wedge_block(tmp_path):
@@ -127,11 +129,20 @@ def test_checkmesh_rejects_unknown_converter(tmp_path):
         checkmesh(tmp_path / "x.msh", "starToFoam", tmp_path / "case")
 
 
-def test_missing_program_raises_not_skips(tmp_path, monkeypatch):
+def test_missing_program_fails_where_judges_are_required(tmp_path, monkeypatch):
     monkeypatch.setenv("PATH", str(tmp_path))
+    monkeypatch.setenv("PENTAMESH_REQUIRE_JUDGES", "1")
     with pytest.raises(JudgeUnavailable, match="gmshToFoam"):
         checkmesh(tmp_path / "x.msh", "gmshToFoam", tmp_path / "case")
     with pytest.raises(JudgeUnavailable, match="ccx"):
+        run_calculix(tmp_path / "x.inp", tmp_path / "job", static_step())
+
+
+def test_missing_program_skips_with_its_reason_elsewhere(tmp_path, monkeypatch):
+    monkeypatch.setenv("PATH", str(tmp_path))
+    monkeypatch.delenv("CI", raising=False)
+    monkeypatch.delenv("PENTAMESH_REQUIRE_JUDGES", raising=False)
+    with pytest.raises(pytest.skip.Exception, match="judge not installed: ccx is not installed"):
         run_calculix(tmp_path / "x.inp", tmp_path / "job", static_step())
 
 
