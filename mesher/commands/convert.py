@@ -84,10 +84,13 @@ def read_volume_mesh(path):
         raise InputFileError(f"{path}: cannot read it as a mesh ({detail[:200]})") from None
 
     volume_types = {"tetra", "hexahedron", "pyramid", "wedge15", "wedge18", "tetra10", "hexahedron20", "hexahedron27"}
-    others = sorted({block.type for block in raw.cells if block.type in volume_types})
+    # pentamesh's default VTU holds 6-node VTK_LAGRANGE_WEDGE cells, which meshio reads in Gmsh order.
+    six_node = {"wedge", "VTK_LAGRANGE_WEDGE"}
+    others = sorted({block.type for block in raw.cells if block.type in volume_types
+                     or (block.type in six_node and np.shape(block.data)[1] != 6)})
     if others:
         raise InputFileError(f"{path}: holds {', '.join(others)} cells; expected 6-node wedges only")
-    wedge_blocks = [i for i, block in enumerate(raw.cells) if block.type == "wedge"]
+    wedge_blocks = [i for i, block in enumerate(raw.cells) if block.type in six_node]
     if not wedge_blocks:
         found = ", ".join(sorted({b.type for b in raw.cells})) or "no cells"
         raise InputFileError(f"{path}: holds no wedges (found {found}); expected a wedge volume mesh")
