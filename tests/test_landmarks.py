@@ -196,7 +196,7 @@ def test_user_table_csv(tmp_path):
 
 # ------------------------------------------------------------------ files
 
-@pytest.mark.parametrize("ending", [".csv", ".json", ".mrk.json", ".pp"])
+@pytest.mark.parametrize("ending", [".csv", ".json", ".mrk.json", ".fcsv", ".pp"])
 @pytest.mark.parametrize("units", ["mm", "cm"])
 def test_round_trip_every_format(tmp_path, ending, units):
     face = mediapipe_face()

@@ -534,7 +534,7 @@ class MainWindow:
 
     def dialog_import_landmarks(self) -> None:
         self._file_dialog(gui.FileDialog.OPEN, "Import landmarks",
-                          [(".csv .json .pp", "Landmark files"), ("", "All files")],
+                          [(".csv .json .fcsv .pp", "Landmark files"), ("", "All files")],
                           self.controller.import_landmarks)
 
     def dialog_export_landmarks(self) -> None:
