@@ -13,24 +13,25 @@ from typing import Callable
 
 import numpy as np
 
-from . import __version__
 from .columns import STATUS_NAMES, VALID, Columns, facing_sheets, select_columns
-from .errors import MesherError, NoVolumeError, ParameterError
-from .extrude import column_face_topology, column_wedge_volumes, extrude_columns
-from .footprint import Footprint, refinement_levels, segment_k, triangle_components
-from .frame import Frame, frame_from_axis, identity_frame, oriented_toward, pca_frame
-from .indexing import unique_bounded
+from .errors import NoVolumeError, ParameterError
+from .footprint import Footprint, refinement_levels
+from .frame import Frame
+from .layout import ColumnLayout
 from .levels import Graded, UniformCount, UniformSpacing, column_levels
-from .project import cast_z_rays_each, close_shell_seams, surface_orientation
-from .repair import RepairLimits, repair_columns
+from .repair import RepairLimits
+from .report import stack_report, surface_summary
 from .resources import BYTES_PER_WEDGE, check_memory
 from .smooth import Smoothing, taubin_smooth_levels
+from .stack_core import (StackCells, assemble, columns_over, dual_areas, extrude_cells, front_end, keep_pieces,
+                         overlap_bounds, resolve_frame, triangle_slopes)
 from .stages import Cancelled, StageClock
 from .surface import Surface
 from .tolerances import MAX_SLOPE, MIN_THICKNESS_MM
 from .volume import VolumeMesh
 
-__all__ = ["Cancelled", "MeshResult", "MeshSettings", "mesh_two_surfaces", "resolve_frame"]
+__all__ = ["Cancelled", "MeshResult", "MeshSettings", "dual_areas", "keep_pieces", "mesh_two_surfaces", "resolve_frame",
+           "surface_summary", "triangle_slopes"]
 
 
 @dataclass(frozen=True)
@@ -160,44 +161,13 @@ class MeshResult:
     columns: Columns
 
 
-def resolve_frame(frame, s1: Surface, s2: Surface) -> tuple[Frame, bool]:
-    """The projection frame from a setting, turned so +z runs from s1 to s2."""
-    if isinstance(frame, Frame):
-        base = frame
-    elif isinstance(frame, str):
-        if frame == "input":
-            base = identity_frame()
-        elif frame == "pca":
-            base = pca_frame(np.concatenate([s1.points, s2.points]))
-        else:
-            raise ParameterError(f"frame {frame!r}; expected 'input', 'pca' or an axis")
-    else:
-        base = frame_from_axis(frame)
-    return oriented_toward(base, s1.points, s2.points, arbitrary_sign=isinstance(frame, str) and frame == "pca")
-
-
-def dual_areas(footprint: Footprint) -> np.ndarray:
-    """(p,) float64: a third of the area of the triangles around each node (mm^2)."""
-    areas = footprint.triangle_areas()
-    return np.bincount(footprint.triangles.ravel(), weights=np.repeat(areas / 3.0, 3), minlength=footprint.n_nodes)
-
-
-def triangle_slopes(xy: np.ndarray, z: np.ndarray, triangles: np.ndarray) -> np.ndarray:
-    """(t,) float64: |grad z| of the plane through each triangle's three heights."""
-    p = xy[triangles]
-    zz = z[triangles]
-    e1, e2 = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]
-    dz1, dz2 = zz[:, 1] - zz[:, 0], zz[:, 2] - zz[:, 0]
-    det = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
-    gx = (dz1 * e2[:, 1] - dz2 * e1[:, 1]) / det
-    gy = (e1[:, 0] * dz2 - e2[:, 0] * dz1) / det
-    return np.hypot(gx, gy)
-
-
 def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = None,
                       progress: Callable[[float, str], None] | None = None,
                       cancel: Callable[[], bool] | None = None) -> MeshResult:
     """Mesh the volume between surface 1 (below) and surface 2 (above) with wedges.
+
+    The stack (:mod:`mesher.stack_core`) with one interval per column, from
+    surface 1's last crossing to surface 2's first crossing into it above.
 
     Parameters
     ----------
@@ -223,64 +193,26 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
     settings = settings or MeshSettings()
     warnings_out: list[str] = list(s1.cleanup.warnings) + list(s2.cleanup.warnings)
     stage = StageClock(progress, cancel)
-    seconds = stage.seconds
 
-    frame, flipped = resolve_frame(settings.frame, s1, s2)
-    p1, p2 = frame.to_local(s1.points), frame.to_local(s2.points)
-    if flipped:
-        warnings_out.append("surface 2 lay below surface 1 along the axis; the frame was turned so +z points from surface 1 to surface 2")
-
-    if settings.bounds_xy is not None:
-        bounds = np.asarray(settings.bounds_xy, dtype=np.float64).reshape(2, 2)
-    else:
-        lo = np.maximum(p1[:, :2].min(axis=0), p2[:, :2].min(axis=0))
-        hi = np.minimum(p1[:, :2].max(axis=0), p2[:, :2].max(axis=0))
-        if np.any(hi <= lo):
+    def bounds_for(local):
+        if settings.bounds_xy is not None:
+            return np.asarray(settings.bounds_xy, dtype=np.float64).reshape(2, 2)
+        bounds = overlap_bounds(local)
+        if bounds is None:
             raise NoVolumeError(
                 f"{s1.source or s1.name} and {s2.source or s2.name} do not overlap in projection "
                 "along the axis; expected surface 2 to lie over surface 1"
             )
-        bounds = np.array([lo, hi])
-    footprint = segment_k(bounds, settings.grid_mm, settings.refine_mm, p2, s2.triangles)
-    stage("footprint", 0.1)
+        return bounds
 
-    query = footprint.query_grid()
-    hits1, hits2 = cast_z_rays_each([(p1, s1.triangles), (p2, s2.triangles)], footprint.lattice, query)
+    front = front_end((s1, s2), settings.frame, bounds_for, settings.grid_mm, settings.refine_mm, refine_on=1)
+    frame, footprint = front.frame, front.footprint
+    if front.turned:
+        warnings_out.append("surface 2 lay below surface 1 along the axis; the frame was turned so +z points from surface 1 to surface 2")
     stage("rays", 0.4)
 
-    closed1, closed2 = s1.is_closed(), s2.is_closed()
-    out1 = surface_orientation(p1, s1.triangles) if closed1 else 1
-    out2 = surface_orientation(p2, s2.triangles) if closed2 else 1
-    if closed1:
-        hits1 = close_shell_seams(hits1, out1)
-    if closed2:
-        hits2 = close_shell_seams(hits2, out2)
-    columns = select_columns(hits1, hits2, closed1, closed2, out1, out2, settings.min_thickness_mm)
-    xy = footprint.xy
-    tri = footprint.triangles
-    tri_valid = columns.valid[tri].all(axis=1)
-    z1f = np.nan_to_num(columns.z1)
-    z2f = np.nan_to_num(columns.z2)
-    steep = np.zeros(len(tri), dtype=bool)
-    steep[tri_valid] = (
-        (triangle_slopes(xy, z1f, tri[tri_valid]) > settings.max_slope)
-        | (triangle_slopes(xy, z2f, tri[tri_valid]) > settings.max_slope)
-    )
-    sheets1 = facing_sheets(p1, s1.triangles)[columns.triangle1]
-    sheets2 = facing_sheets(p2, s2.triangles)[columns.triangle2]
-    sheet_change = tri_valid & (
-        (sheets1[tri].min(axis=1) != sheets1[tri].max(axis=1)) | (sheets2[tri].min(axis=1) != sheets2[tri].max(axis=1))
-    )
-    steep &= ~sheet_change
-    active = tri_valid & ~steep & ~sheet_change
-    active, dropped_small, n_pieces = keep_pieces(tri, active, settings, footprint.n_nodes)
-    if not active.any():
-        counts = {STATUS_NAMES[k]: int(v) for k, v in enumerate(np.bincount(columns.status, minlength=len(STATUS_NAMES)))}
-        raise NoVolumeError(
-            f"no volume to mesh between {s1.source or s1.name} and {s2.source or s2.name}: "
-            f"column status counts {counts} (grid {settings.grid_mm} mm, minimum thickness "
-            f"{settings.min_thickness_mm} mm); expected surface 2 above surface 1 somewhere"
-        )
+    columns = select_columns(*front.hits, *front.closed, *front.outward, settings.min_thickness_mm)
+    areas = _anchor_areas(front, (s1, s2), columns, settings)
     stage("columns", 0.5)
 
     rule = settings.layers
@@ -291,138 +223,98 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
     # triangles whose cells checkMesh (or the Fluent limits set) would reject.
     limits = RepairLimits(skewness=settings.max_cell_skewness, aspect_ratio=settings.max_aspect_ratio,
                           squish=settings.max_squish)
-    repaired = repair_columns(
-        tri, active, lambda act, previous, with_cells: _build_columns(footprint, columns, act, rule, smoothing, settings,
-                                                          previous, with_cells),
-        limits, prune=lambda act: keep_pieces(tri, act, settings, footprint.n_nodes))
-    built, active, rejected = repaired.built, repaired.active, repaired.rejected
-    dropped_small = np.union1d(dropped_small, repaired.dropped)
-    n_pieces = n_pieces if repaired.n_pieces is None else repaired.n_pieces
+
+    def nothing_left():
+        counts = {STATUS_NAMES[k]: int(v) for k, v in enumerate(np.bincount(columns.status, minlength=len(STATUS_NAMES)))}
+        return (f"no volume to mesh between {s1.source or s1.name} and {s2.source or s2.name}: "
+                f"column status counts {counts} (grid {settings.grid_mm} mm, minimum thickness "
+                f"{settings.min_thickness_mm} mm); expected surface 2 above surface 1 somewhere")
+
+    assembled = assemble(
+        frame, footprint, areas.active, settings,
+        lambda act, previous, with_cells: _build_columns(footprint, columns, act, rule, smoothing, settings,
+                                                         previous, with_cells),
+        limits, (settings.zone_name,), nothing_left)
     stage("build", 0.9)
-    z1, z2, levels, n_layers, capped, smooth_info = built.z1, built.z2, built.levels, built.n_layers, built.capped, built.smooth_info
-    used_nodes = built.used_nodes
-    points = frame.to_global(built.local_points)
-    name1, name2 = settings.surface_names
-    face_sets = {name1: built.face_sets["bottom"], name2: built.face_sets["top"], "lateral": built.face_sets["lateral"]}
-    mesh = VolumeMesh(
-        points=points,
-        wedges=built.wedges,
-        cell_zone=np.zeros(len(built.wedges), dtype=np.int32),
-        cell_layer=built.cell_layer,
-        cell_column=np.flatnonzero(active)[built.cell_column],
-        zone_names=(settings.zone_name,),
-        face_sets=face_sets,
-        face_set_kinds={name1: "wall", name2: "wall", "lateral": "patch"},
-    )
-    # The structured topology is the mesh's topology (faces in another order).
-    volumes = column_wedge_volumes(built.column_xy, built.local_tri, levels)
-    mesh.seed(topology=built.topology, volumes=volumes)
-    if volumes.min() <= 0:
-        raise MesherError(f"internal error: {int((volumes <= 0).sum())} wedges with non-positive volume; please report")
-    foam_summary = repaired.foam_summary()
     stage("assemble", 1.0)
+    built, mesh, repaired = assembled.built, assembled.mesh, assembled.repaired
 
     dual = dual_areas(footprint)
     status_area = np.bincount(columns.status, weights=dual, minlength=len(STATUS_NAMES))
     tri_area = footprint.triangle_areas()
-    thickness = z2 - z1
-    layer_heights = np.diff(levels, axis=1)
-    report = {
-        "pentamesh_version": __version__,
-        "inputs": [surface_summary(s1), surface_summary(s2)],
-        "settings": settings.as_dict(),
-        "frame": {**frame.as_dict(), "turned": flipped},
-        "counts": {
-            "nodes": mesh.n_points,
-            "wedges": mesh.n_cells,
-            "layers": int(n_layers),
-            "columns": int(len(used_nodes)),
-            "base_triangles": int(active.sum()),
-            "segment_k_nodes": int(footprint.n_nodes),
-            "face_sets": {name: int(len(rows)) for name, rows in face_sets.items()},
-            "pieces": n_pieces,
-            "columns_wall_layers_capped": int(capped.sum()),
-        },
-        "areas_mm2": {
-            "meshed": float(tri_area[active].sum()),
-            "segment_k": float(tri_area.sum()),
-            **{f"columns_{STATUS_NAMES[k]}": float(status_area[k]) for k in range(len(STATUS_NAMES)) if k != VALID},
-            "steep": float(tri_area[steep].sum()),
-            "sheet_change": float(tri_area[sheet_change].sum()),
-            "rejected_by_checks": float(tri_area[rejected].sum()),
-            "small_pieces": float(tri_area[dropped_small].sum()),
-        },
-        "column_counts": {STATUS_NAMES[k]: int(v) for k, v in enumerate(np.bincount(columns.status, minlength=len(STATUS_NAMES)))},
-        "thickness_mm": {"min": float(thickness.min()), "max": float(thickness.max()), "mean": float(thickness.mean())},
-        "layer_height_mm": {"min": float(layer_heights.min()), "max": float(layer_heights.max())},
-        "volume_mm3": float(volumes.sum()),
-        "openfoam_checks": foam_summary,
-        "fluent_checks": repaired.fluent_summary(limits),
-        "smoothing": smooth_info,
-        "seconds": seconds,
-        "warnings": warnings_out,
+    thickness = built.z2 - built.z1
+    left_out = {
+        **{f"columns_{STATUS_NAMES[k]}": float(status_area[k]) for k in range(len(STATUS_NAMES)) if k != VALID},
+        "steep": float(tri_area[areas.steep].sum()),
+        "sheet_change": float(tri_area[areas.sheet_change].sum()),
+        "rejected_by_checks": float(tri_area[repaired.rejected].sum()),
+        "small_pieces": float(tri_area[assembled.dropped_small].sum()),
     }
+    report = stack_report(
+        "two_surfaces", (s1, s2), settings.as_dict(), front, assembled, limits, left_out, built.smooth_info,
+        stage.seconds, warnings_out,
+        counts={"columns_wall_layers_capped": int(built.capped.sum())},
+        details={
+            "column_counts": {STATUS_NAMES[k]: int(v) for k, v in enumerate(np.bincount(columns.status, minlength=len(STATUS_NAMES)))},
+            "thickness_mm": {"min": float(thickness.min()), "max": float(thickness.max()), "mean": float(thickness.mean())},
+        })
     return MeshResult(mesh, report, frame, footprint, columns)
 
 
-def keep_pieces(tri, active, settings, n_nodes):
-    """Drop small (or all but the largest) connected pieces of the active triangles.
+@dataclass(frozen=True)
+class _AnchorAreas:
+    """Base triangles problem 1 can mesh and why the others are left out (before the repair).
 
-    Parameters
+    Attributes
     ----------
-    tri : (t, 3) int64
-        Footprint triangles.
     active : (t,) bool
-    settings : object
-        With ``min_component_cells`` and ``keep_pieces`` ("largest" or "all").
-    n_nodes : int
-        Footprint nodes.
-
-    Returns
-    -------
-    active : (t,) bool
-    dropped : (d,) int64
-        Triangles dropped here.
-    n_pieces : int
-        Pieces kept.
+    steep : (t,) bool
+        A surface steeper than ``max_slope``.
+    sheet_change : (t,) bool
+        The triangle's columns take a surface from different sheets.
     """
-    active = active.copy()
-    labels = triangle_components(tri[active], n_nodes)
-    if len(labels) == 0:
-        return active, np.zeros(0, dtype=np.int64), 0
-    sizes = np.bincount(labels)
-    keep_piece = sizes >= settings.min_component_cells
-    if settings.keep_pieces == "largest":
-        keep_piece = np.arange(len(sizes)) == np.argmax(sizes)
-    rows = np.flatnonzero(active)
-    dropped = rows[~keep_piece[labels]]
-    active[dropped] = False
-    return active, dropped, int(keep_piece.sum())
+
+    active: np.ndarray
+    steep: np.ndarray
+    sheet_change: np.ndarray
+
+
+def _anchor_areas(front, surfaces, columns: Columns, settings: MeshSettings) -> _AnchorAreas:
+    """Which base triangles have both anchors on one sheet each and no cliff."""
+    xy, tri = front.footprint.xy, front.footprint.triangles
+    tri_valid = columns.valid[tri].all(axis=1)
+    steep = np.zeros(len(tri), dtype=bool)
+    steep[tri_valid] = (
+        (triangle_slopes(xy, np.nan_to_num(columns.z1), tri[tri_valid]) > settings.max_slope)
+        | (triangle_slopes(xy, np.nan_to_num(columns.z2), tri[tri_valid]) > settings.max_slope)
+    )
+    (p1, p2), (s1, s2) = front.local_points, surfaces
+    sheets1 = facing_sheets(p1, s1.triangles)[columns.triangle1]
+    sheets2 = facing_sheets(p2, s2.triangles)[columns.triangle2]
+    sheet_change = tri_valid & (
+        (sheets1[tri].min(axis=1) != sheets1[tri].max(axis=1)) | (sheets2[tri].min(axis=1) != sheets2[tri].max(axis=1))
+    )
+    steep &= ~sheet_change
+    return _AnchorAreas(tri_valid & ~steep & ~sheet_change, steep, sheet_change)
 
 
 @dataclass(frozen=True)
 class _Built:
-    """Columns over the active base triangles and, once built, their wedges (local frame).
+    """Columns over the active base triangles and, once built, their cells (local frame).
 
-    The fields from ``local_points`` on are None in a layout without cells
-    (see :func:`mesher.repair.repair_columns`).
+    ``cells`` is None in a layout without cells (see :func:`mesher.repair.repair_columns`).
     """
 
-    used_nodes: np.ndarray
-    column_xy: np.ndarray
-    local_tri: np.ndarray
+    layout: ColumnLayout
     z1: np.ndarray
     z2: np.ndarray
-    levels: np.ndarray
-    n_layers: int
     capped: np.ndarray
     smooth_info: dict
-    local_points: np.ndarray | None = None
-    wedges: np.ndarray | None = None
-    cell_layer: np.ndarray | None = None
-    cell_column: np.ndarray | None = None
-    face_sets: dict | None = None
-    topology: object = None
+    cells: StackCells | None = None
+
+
+#: Face-set kinds of problem 1 by the extrusion's names.
+_KINDS = {"bottom": "wall", "top": "wall", "lateral": "patch"}
 
 
 def _build_columns(footprint, columns, active, rule, smoothing, settings, previous: _Built | None = None,
@@ -434,13 +326,11 @@ def _build_columns(footprint, columns, active, rule, smoothing, settings, previo
     are a subset, their levels stay valid, and re-smoothing would only move
     cells that already passed the checks.
     """
-    tri = footprint.triangles
-    used_nodes, local_tri = unique_bounded(tri[active], footprint.n_nodes)
-    xy = footprint.xy[used_nodes]
+    used_nodes, xy, local_tri = columns_over(footprint, active)
     z1, z2 = columns.z1[used_nodes], columns.z2[used_nodes]
     if previous is not None:
-        rows = np.searchsorted(previous.used_nodes, used_nodes)
-        levels, n_layers, capped, smooth_info = previous.levels[rows], previous.n_layers, previous.capped[rows], previous.smooth_info
+        rows = previous.layout.rows_of(used_nodes)
+        levels, capped, smooth_info = previous.layout.levels[rows], previous.capped[rows], previous.smooth_info
     else:
         n_layers = rule.n_layers(z2 - z1)
         check_memory(int(active.sum()) * n_layers * BYTES_PER_WEDGE, f"{int(active.sum()) * n_layers} wedges")
@@ -452,23 +342,12 @@ def _build_columns(footprint, columns, active, rule, smoothing, settings, previo
             wall_cap = settings.wall_layer_cells * local_size
         levels, capped = column_levels(z1, z2, rule, n_layers, wall_cap)
         levels, smooth_info = taubin_smooth_levels(levels, local_tri, (0, n_layers), smoothing)
-    layout = _Built(used_nodes, xy, local_tri, z1, z2, levels, n_layers, capped, smooth_info)
+    layout = ColumnLayout(used_nodes, xy, local_tri, levels)
+    built = _Built(layout, z1, z2, capped, smooth_info)
     if not with_cells:
-        return layout
-    extruded = extrude_columns(xy, local_tri, levels)
-    topology = column_face_topology(extruded.wedges, local_tri, n_layers)
-    return replace(layout, local_points=extruded.points, wedges=extruded.wedges, cell_layer=extruded.cell_layer,
-                   cell_column=extruded.cell_column, face_sets=extruded.face_sets, topology=topology)
-
-
-def surface_summary(surface: Surface) -> dict:
-    """JSON-ready description of an input surface for reports."""
-    return {
-        "name": surface.name,
-        "source": surface.source,
-        "units": surface.units,
-        "vertices": surface.n_points,
-        "triangles": surface.n_triangles,
-        "closed": surface.is_closed(),
-        "cleanup": surface.cleanup.as_dict(),
-    }
+        return built
+    name1, name2 = settings.surface_names
+    names = {"bottom": name1, "top": name2, "lateral": "lateral"}
+    cells = extrude_cells(layout, None, lambda sets, _: {names[k]: sets[k] for k in ("bottom", "top", "lateral")},
+                          {names[k]: kind for k, kind in _KINDS.items()})
+    return replace(built, cells=cells)

@@ -32,7 +32,6 @@ from typing import Callable
 
 import numpy as np
 
-from .column_checks import column_cells, column_foam_worst, column_regular
 from .errors import NoVolumeError
 from .foam_checks import FOAM_MAX_NON_ORTHOGONALITY_DEG, FOAM_MAX_SKEWNESS
 from .tolerances import REPAIR_MAX_FOAM_SKEWNESS, REPAIR_MAX_ROUNDS
@@ -155,11 +154,10 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     active : (t,) bool
         Those to mesh (not changed).
     build : callable
-        ``build(active, previous, with_cells)`` returns a dataclass with
-        ``column_xy`` (p, 2), ``local_tri`` (a, 3) (the active triangles
-        on the columns, in the order of ``np.flatnonzero(active)``) and
-        ``levels`` (p, n + 1): the columns of :func:`mesher.extrude.extrude_columns`;
-        with ``with_cells`` also the mesh (``wedges`` and the rest).
+        ``build(active, previous, with_cells)`` returns an object whose
+        ``layout`` is the :class:`mesher.layout.ColumnLayout` of the active
+        triangles (in the order of ``np.flatnonzero(active)``); with
+        ``with_cells`` also its cells (see :mod:`mesher.assembly`).
         ``previous`` is None the first time, then that first layout, over a
         superset of ``active``, whose column heights the new build must keep.
         Only the last build has cells.
@@ -190,9 +188,9 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     fluent = limits.fluent()
     worst = {name: np.zeros(len(tri)) for name in ("foam_skewness", "foam_non_orthogonality_deg", *fluent)}
 
-    def judge_faces(layout, rows, checked):
+    def judge_faces(built, rows, checked):
         """Record the worst face figures per base triangle; return the triangles next to a rejected face."""
-        around = column_foam_worst(layout.column_xy, layout.local_tri, layout.levels, checked)
+        around = built.layout.foam_worst(checked)
         worst["foam_skewness"][rows] = np.maximum(worst["foam_skewness"][rows], around.skewness)
         worst["foam_non_orthogonality_deg"][rows] = np.maximum(worst["foam_non_orthogonality_deg"][rows],
                                                                around.non_orthogonality_deg)
@@ -205,10 +203,10 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     bad_tri = np.zeros(0, dtype=np.int64)
     judged = 0
     if fluent:
-        n_layers = first.levels.shape[1] - 1
-        suspects = np.flatnonzero(~column_regular(first.column_xy, first.local_tri, first.levels))
+        n_layers = first.layout.n_layers
+        suspects = np.flatnonzero(~first.layout.regular())
         judged = len(suspects)
-        metrics = _fluent_metrics(*column_cells(first.column_xy, first.local_tri, first.levels, suspects), fluent)
+        metrics = _fluent_metrics(*first.layout.cells(suspects), fluent)
         cell_tri = rows[suspects // n_layers]
         for name, limit in fluent.items():
             np.maximum.at(worst[name], cell_tri, metrics[name])

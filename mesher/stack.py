@@ -66,21 +66,21 @@ from typing import Callable
 
 import numpy as np
 
-from . import __version__
 from .edges import edge_incidence, edge_slots, split_keys
-from .errors import MesherError, NoVolumeError, ParameterError
-from .extrude import EDGE_TO_FACE, column_face_topology, column_wedge_volumes, extrude_columns
-from .footprint import Footprint, refinement_levels, segment_k, triangle_components
+from .errors import InternalError, NoVolumeError, ParameterError
+from .extrude import EDGE_TO_FACE
+from .footprint import Footprint, refinement_levels, triangle_components
 from .frame import Frame
-from .indexing import unique_bounded
+from .layout import ColumnLayout
 from .levels import Graded, UniformCount, UniformSpacing, column_levels
-from .pipeline import dual_areas, keep_pieces, resolve_frame, surface_summary, triangle_slopes
-from .project import RayHits, cast_z_rays, cast_z_rays_each, close_shell_seams, surface_orientation
-from .repair import RepairLimits, repair_columns
+from .project import RayHits, cast_z_rays
+from .repair import RepairLimits
+from .report import stack_report
 from .resources import CFD_BYTES_PER_WEDGE, check_memory
 from .respirator import Walls, offset_walls, shell_walls
 from .slope_limit import lower_to_slope
 from .smooth import Smoothing, taubin_smooth_levels
+from .stack_core import StackCells, assemble, columns_over, dual_areas, extrude_cells, front_end, triangle_slopes
 from .stages import StageClock
 from .surface import Surface
 from .tolerances import (CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH, MAX_SLOPE, MAX_WALL_SLOPE,
@@ -154,6 +154,8 @@ class CfdSettings:
         Fluent limits the repair holds every cell to (None: not checked).
     zone_names : (str, str, str)
         Deadspace, medium, outside.
+    frame : "input", "pca", Frame or (3,) axis
+        The projection frame, turned so +z points from the head to the respirator.
     """
 
     grid_mm: float = 4.0
@@ -182,6 +184,7 @@ class CfdSettings:
     max_aspect_ratio: float | None = CFD_MAX_ASPECT_RATIO
     max_squish: float | None = CFD_MAX_SQUISH
     zone_names: tuple = ("deadspace", "medium", "outside")
+    frame: object = "input"
 
     def __post_init__(self):
         refinement_levels(self.grid_mm, self.refine_mm)
@@ -226,6 +229,9 @@ class CfdSettings:
         out["outside_layers"] = self.outside_layers.describe()
         out["smoothing"] = {"iterations": s.iterations, "lambda": s.lam, "mu": s.mu, "vertical": s.vertical}
         out["zone_names"] = list(self.zone_names)
+        from .settings_io import frame_to_json
+
+        out["frame"] = frame_to_json(self.frame)
         return out
 
 
@@ -359,7 +365,7 @@ def screened_fill(edges: np.ndarray, weights: np.ndarray, n: int, known: np.ndar
     guess = far[unknown].copy()
     solution, info = cg(matrix, rhs, x0=guess, rtol=1e-9, maxiter=5000, M=diags(1.0 / diagonal))
     if info != 0:
-        raise MesherError(f"internal error: the virtual-interface fill did not converge ({info}); please report")
+        raise InternalError(f"the virtual-interface fill did not converge ({info})")
     out[unknown] = solution
     return out
 
@@ -421,6 +427,9 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
              cancel: Callable[[], bool] | None = None) -> StackResult:
     """Mesh headform, respirator medium and outside air as one conforming stack.
 
+    The stack of :mod:`mesher.stack_core` with the head, the respirator's
+    walls and the exterior as anchors (see the module docstring).
+
     Parameters
     ----------
     head : Surface
@@ -449,39 +458,121 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
     settings = settings or CfdSettings()
     warnings_out: list[str] = list(head.cleanup.warnings) + list(respirator.cleanup.warnings)
     stage = StageClock(progress, cancel)
-    seconds = stage.seconds
 
-    frame, flipped = resolve_frame("input", head, respirator)
-    ph, pr = frame.to_local(head.points), frame.to_local(respirator.points)
-    if flipped:
+    def bounds_for(local):
+        pr = local[1]
+        lo_r, hi_r = pr[:, :2].min(axis=0), pr[:, :2].max(axis=0)
+        if settings.bounds_xy is not None:
+            return np.asarray(settings.bounds_xy, dtype=np.float64).reshape(2, 2)
+        if settings.size_xy is not None:
+            centre = 0.5 * (lo_r + hi_r)
+            half = 0.5 * np.asarray(settings.size_xy, dtype=np.float64)
+            return np.array([centre - half, centre + half])
+        return np.array([lo_r - settings.margin_mm, hi_r + settings.margin_mm])
+
+    front = front_end((head, respirator), settings.frame, bounds_for, settings.grid_mm, settings.refine_mm, refine_on=1)
+    frame, footprint, bounds = front.frame, front.footprint, front.bounds
+    if front.turned:
         warnings_out.append("the respirator lay below the head along z; the frame was turned")
-    lo_r, hi_r = pr[:, :2].min(axis=0), pr[:, :2].max(axis=0)
-    if settings.bounds_xy is not None:
-        bounds = np.asarray(settings.bounds_xy, dtype=np.float64).reshape(2, 2)
-    elif settings.size_xy is not None:
-        centre = 0.5 * (lo_r + hi_r)
-        half = 0.5 * np.asarray(settings.size_xy, dtype=np.float64)
-        bounds = np.array([centre - half, centre + half])
-    else:
-        bounds = np.array([lo_r - settings.margin_mm, hi_r + settings.margin_mm])
-    if np.any(bounds[1] <= bounds[0]):
-        raise ParameterError(f"Segment K bounds {bounds.tolist()}; expected min < max")
-    footprint = segment_k(bounds, settings.grid_mm, settings.refine_mm, pr, respirator.triangles)
-    stage("footprint", 0.1)
+    anchors = _anchors(front, head, respirator, exterior, settings)
+    stage("rays", 0.35)
 
-    query = footprint.query_grid()
-    hits_h, hits_r = cast_z_rays_each([(ph, head.triangles), (pr, respirator.triangles)], footprint.lattice, query)
-    closed_h, closed_r = head.is_closed(), respirator.is_closed()
-    out_h = surface_orientation(ph, head.triangles) if closed_h else 1
-    if closed_h:
-        hits_h = close_shell_seams(hits_h, out_h)
+    xy, tri = footprint.xy, footprint.triangles
+    tri_ok = anchors.node_ok[tri].all(axis=1)
+    steep = np.zeros(len(tri), dtype=bool)
+    steep[tri_ok] = triangle_slopes(xy, np.nan_to_num(anchors.z_head), tri[tri_ok]) > settings.max_slope
+    stage("columns", 0.45)
+
+    # Build, judge by checkMesh's and Fluent's criteria, and leave out the
+    # columns of the cells they reject (see mesher.repair).
+    limits = settings.repair_limits()
+    walls = anchors.walls
+    assembled = assemble(
+        frame, footprint, tri_ok & ~steep, settings,
+        lambda act, previous, with_cells: _build(footprint, act, anchors.z_head, walls, anchors.z_ext, anchors.rule,
+                                                 settings, previous, with_cells),
+        limits, settings.zone_names,
+        lambda: (f"no columns to mesh: {head.source or head.name} is not under Segment K {bounds.tolist()} "
+                 f"(or is steeper than slope {settings.max_slope} or folded everywhere)"),
+        enabled=settings.repair)
+    stage("build", 0.9)
+    stage("assemble", 1.0)
+    built, mesh, active, rejected = assembled.built, assembled.mesh, assembled.active, assembled.repaired.rejected
+
+    dual = dual_areas(footprint)
+    tri_area = footprint.triangle_areas()
+    resp_tri = walls.present.any(axis=1)[tri].any(axis=1)
+    left_out = {
+        "no_head_or_fold": float(dual[~anchors.head_ok].sum()),
+        "deeper_than_domain": float(dual[anchors.deep].sum()),
+        "steep": float(tri_area[steep].sum()),
+        "rejected_by_checks": float(tri_area[rejected].sum()),
+        "rejected_under_respirator": float(tri_area[rejected & resp_tri].sum()),
+        "small_pieces": float(tri_area[assembled.dropped_small].sum()),
+    }
+    report = stack_report(
+        "cfd", (head, respirator) + ((exterior,) if exterior is not None else ()), settings.as_dict(), front,
+        assembled, limits, left_out, built.smooth_info, stage.seconds, warnings_out,
+        counts={
+            "slot_layers": [int(n) for n in built.slot_layers],
+            "interface_levels": [int(v) for v in built.interface_levels],
+            "zone_cells": {name: int(c) for name, c in zip(settings.zone_names, np.bincount(mesh.cell_zone, minlength=3))},
+            "respirator_columns": walls.counts(),
+        },
+        details={
+            "segment_k_mm": bounds.tolist(),
+            "exterior_z_mm": built.exterior_summary,
+            "respirator_slope_limit": {
+                "max_wall_slope": settings.max_wall_slope,
+                "columns_lowered": int((built.wall_lowered_mm[:, 0] > 1e-9).sum()),
+                "max_lowered_mm": float(built.wall_lowered_mm[:, 0].max(initial=0.0)),
+                "max_lowered_across_mm": float(built.wall_lowered_mm[:, 1].max(initial=0.0)),
+            },
+        })
+    return StackResult(mesh, report, frame, footprint, built.interfaces, built.anchored, built.layout.nodes,
+                       built.interface_levels)
+
+
+@dataclass(frozen=True)
+class _Anchors:
+    """The real interfaces of every footprint node's column (local frame, mm).
+
+    Attributes
+    ----------
+    z_head : (p,) float64
+        The head's last crossing (NaN where missed).
+    head_ok : (p,) bool
+        One sheet of head (no fold).
+    walls : Walls
+        The respirator's wall slots.
+    z_ext : (p,) float64
+        The exterior.
+    rule : str
+        How the exterior was found.
+    node_ok : (p,) bool
+        Columns that can be meshed.
+    deep : (p,) bool
+        Columns left out as deeper than the domain.
+    """
+
+    z_head: np.ndarray
+    head_ok: np.ndarray
+    walls: Walls
+    z_ext: np.ndarray
+    rule: str
+    node_ok: np.ndarray
+    deep: np.ndarray
+
+
+def _anchors(front, head: Surface, respirator: Surface, exterior: Surface | None, settings: CfdSettings) -> _Anchors:
+    """Head, respirator walls and exterior of every column (rules in the module docstring)."""
+    footprint = front.footprint
+    (hits_h, hits_r), (closed_h, closed_r), (out_h, out_r) = front.hits, front.closed, front.outward
     z_head, head_ok = head_heights(hits_h, closed_h, out_h)
     if closed_r:
-        out_r = surface_orientation(pr, respirator.triangles)
-        walls = shell_walls(close_shell_seams(hits_r, out_r), z_head, out_r, settings.max_walls,
-                            settings.min_gap_mm, settings.min_wall_mm)
+        walls = shell_walls(hits_r, z_head, out_r, settings.max_walls, settings.min_gap_mm, settings.min_wall_mm)
     else:
-        p = pr[respirator.triangles]
+        p = front.local_points[1][respirator.triangles]
         normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
         normal_z = normal[:, 2] / np.maximum(np.linalg.norm(normal, axis=1), 1e-300)
         walls = offset_walls(hits_r, z_head, normal_z, settings.respirator_thickness_mm,
@@ -490,122 +581,21 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
     node_ok = head_ok & ~walls.malformed
     floor = np.fmax(z_head, np.max(np.where(walls.present, walls.top, -np.inf), axis=1))
     if exterior is not None:
-        pe = frame.to_local(exterior.points)
-        hits_e = cast_z_rays(pe, exterior.triangles, footprint.lattice, query)
+        pe = front.frame.to_local(exterior.points)
+        hits_e = cast_z_rays(pe, exterior.triangles, footprint.lattice, footprint.query_grid())
         z_ext = _first_above(hits_e, floor)
         node_ok &= ~np.isnan(z_ext)
-        exterior_rule = f"first crossing of {exterior.source or exterior.name} above the respirator"
+        rule = f"first crossing of {exterior.source or exterior.name} above the respirator"
     else:
         if not node_ok.any():
-            raise NoVolumeError(f"{head.source or head.name} is nowhere under Segment K {bounds.tolist()}")
+            raise NoVolumeError(f"{head.source or head.name} is nowhere under Segment K {front.bounds.tolist()}")
         z_ext = np.full(footprint.n_nodes, float(floor[node_ok].max()) + settings.exterior_distance_mm)
-        exterior_rule = f"plane {settings.exterior_distance_mm:g} mm above the highest point"
+        rule = f"plane {settings.exterior_distance_mm:g} mm above the highest point"
     deep = np.zeros(footprint.n_nodes, dtype=bool)
     if settings.domain_depth_mm is not None:
         deep = node_ok & (z_head < z_ext - settings.domain_depth_mm)
         node_ok &= ~deep
-    stage("rays", 0.35)
-
-    xy, tri = footprint.xy, footprint.triangles
-    tri_ok = node_ok[tri].all(axis=1)
-    steep = np.zeros(len(tri), dtype=bool)
-    steep[tri_ok] = triangle_slopes(xy, np.nan_to_num(z_head), tri[tri_ok]) > settings.max_slope
-    active = tri_ok & ~steep
-    active, dropped_small, n_pieces = keep_pieces(tri, active, settings, footprint.n_nodes)
-    if not active.any():
-        raise NoVolumeError(
-            f"no columns to mesh: {head.source or head.name} is not under Segment K {bounds.tolist()} "
-            f"(or is steeper than slope {settings.max_slope} or folded everywhere)"
-        )
-    stage("columns", 0.45)
-
-    # Build, judge by checkMesh's and Fluent's criteria, and leave out the
-    # columns of the cells they reject (see mesher.repair).
-    limits = settings.repair_limits()
-    repaired = repair_columns(
-        tri, active, lambda act, previous, with_cells: _build(footprint, act, z_head, walls, z_ext, exterior_rule, settings,
-                                                  previous, with_cells),
-        limits, prune=lambda act: keep_pieces(tri, act, settings, footprint.n_nodes), enabled=settings.repair)
-    built, active, rejected = repaired.built, repaired.active, repaired.rejected
-    dropped_small = np.union1d(dropped_small, repaired.dropped)
-    n_pieces = n_pieces if repaired.n_pieces is None else repaired.n_pieces
-    stage("build", 0.9)
-
-    active_rows = np.flatnonzero(active)
-    face_sets = dict(built.face_sets)
-    kinds = {"headform": "wall", "exterior": "patch", "lateral": "patch", "cut": "wall",
-             "respirator_inner": "interface", "respirator_outer": "interface", "respirator_edge": "interface"}
-    face_sets = {k: v for k, v in face_sets.items() if len(v)}
-    mesh = VolumeMesh(
-        points=frame.to_global(built.local_points),
-        wedges=built.wedges,
-        cell_zone=built.cell_zone,
-        cell_layer=built.cell_layer,
-        cell_column=active_rows[built.cell_column],
-        zone_names=tuple(settings.zone_names),
-        face_sets=face_sets,
-        face_set_kinds={k: kinds[k] for k in face_sets},
-    )
-    volumes = column_wedge_volumes(built.column_xy, built.local_tri, built.levels)
-    mesh.seed(topology=built.topology, volumes=volumes)
-    if volumes.min() <= 0:
-        raise MesherError(f"internal error: {int((volumes <= 0).sum())} wedges with non-positive volume; please report")
-    stage("assemble", 1.0)
-
-    dual = dual_areas(footprint)
-    tri_area = footprint.triangle_areas()
-    resp_tri = walls.present.any(axis=1)[tri].any(axis=1)
-    zone_volume = np.bincount(mesh.cell_zone, weights=volumes, minlength=3)
-    layer_heights = np.diff(built.levels, axis=1)
-    report = {
-        "pentamesh_version": __version__,
-        "inputs": [surface_summary(head), surface_summary(respirator)]
-        + ([surface_summary(exterior)] if exterior is not None else []),
-        "settings": settings.as_dict(),
-        "frame": {**frame.as_dict(), "turned": flipped},
-        "segment_k_mm": bounds.tolist(),
-        "exterior_z_mm": built.exterior_summary,
-        "respirator_slope_limit": {
-            "max_wall_slope": settings.max_wall_slope,
-            "columns_lowered": int((built.wall_lowered_mm[:, 0] > 1e-9).sum()),
-            "max_lowered_mm": float(built.wall_lowered_mm[:, 0].max(initial=0.0)),
-            "max_lowered_across_mm": float(built.wall_lowered_mm[:, 1].max(initial=0.0)),
-        },
-        "counts": {
-            "nodes": mesh.n_points,
-            "wedges": mesh.n_cells,
-            "layers": int(built.levels.shape[1] - 1),
-            "slot_layers": [int(n) for n in built.slot_layers],
-            "interface_levels": [int(v) for v in built.interface_levels],
-            "columns": int(len(built.columns)),
-            "base_triangles": int(active.sum()),
-            "segment_k_nodes": int(footprint.n_nodes),
-            "zone_cells": {name: int(c) for name, c in zip(settings.zone_names, np.bincount(mesh.cell_zone, minlength=3))},
-            "face_sets": {name: int(len(rows)) for name, rows in face_sets.items()},
-            "pieces": n_pieces,
-            "respirator_columns": walls.counts(),
-        },
-        "areas_mm2": {
-            "meshed": float(tri_area[active].sum()),
-            "segment_k": float(tri_area.sum()),
-            "no_head_or_fold": float(dual[~head_ok].sum()),
-            "deeper_than_domain": float(dual[deep].sum()),
-            "steep": float(tri_area[steep].sum()),
-            "rejected_by_checks": float(tri_area[rejected].sum()),
-            "rejected_under_respirator": float(tri_area[rejected & resp_tri].sum()),
-            "small_pieces": float(tri_area[dropped_small].sum()),
-        },
-        "zone_volume_mm3": {name: float(v) for name, v in zip(settings.zone_names, zone_volume)},
-        "layer_height_mm": {"min": float(layer_heights.min()), "max": float(layer_heights.max())},
-        "volume_mm3": float(volumes.sum()),
-        "openfoam_checks": repaired.foam_summary(),
-        "fluent_checks": repaired.fluent_summary(limits),
-        "smoothing": built.smooth_info,
-        "seconds": seconds,
-        "warnings": warnings_out,
-    }
-    return StackResult(mesh, report, frame, footprint, built.interfaces, built.anchored, built.columns,
-                       built.interface_levels)
+    return _Anchors(z_head, head_ok, walls, z_ext, rule, node_ok, deep)
 
 
 def _pad_slots(walls: Walls, n_slots: int) -> Walls:
@@ -634,32 +624,22 @@ def _first_above(hits: RayHits, floor: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class _Built:
-    """Columns of the stack and, once built, their wedges (local frame).
+    """Columns of the stack and, once built, their cells (local frame).
 
     ``wall_lowered_mm`` (c, 2) is how far the steep-wall rule lowered each
-    column's real interfaces, along z and across the wall. The fields from
-    ``local_points`` on are None in a layout without cells (see
-    :func:`mesher.repair.repair_columns`).
+    column's real interfaces, along z and across the wall. ``cells`` is None
+    in a layout without cells (see :func:`mesher.repair.repair_columns`).
     """
 
-    columns: np.ndarray
-    column_xy: np.ndarray
-    local_tri: np.ndarray
+    layout: ColumnLayout
     interfaces: np.ndarray
     anchored: np.ndarray
     wall_lowered_mm: np.ndarray
-    levels: np.ndarray
     slot_layers: np.ndarray
     interface_levels: np.ndarray
     smooth_info: dict
     exterior_summary: dict
-    local_points: np.ndarray | None = None
-    wedges: np.ndarray | None = None
-    cell_zone: np.ndarray | None = None
-    cell_layer: np.ndarray | None = None
-    cell_column: np.ndarray | None = None
-    face_sets: dict | None = None
-    topology: object = None
+    cells: StackCells | None = None
 
 
 def _interfaces(xy, local_tri, z_head, walls: Walls, z_ext, settings: CfdSettings):
@@ -828,6 +808,11 @@ def _column_levels(xy, local_tri, z_head, walls: Walls, z_ext, rule: str, settin
     return interfaces, anchored, lowered, levels, slot_layers, interface_levels, smooth_info, exterior_summary
 
 
+#: Face-set kinds of the CFD stack.
+_KINDS = {"headform": "wall", "exterior": "patch", "lateral": "patch", "cut": "wall",
+          "respirator_inner": "interface", "respirator_outer": "interface", "respirator_edge": "interface"}
+
+
 def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all, rule: str,
            settings: CfdSettings, previous: _Built | None = None, with_cells: bool = True) -> _Built:
     """Interfaces, levels and (``with_cells``) wedges, zones and face sets over the active base triangles.
@@ -836,52 +821,49 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
     heights are kept: the blends and fits are not redone, so the cells that
     stay do not move.
     """
-    tri = footprint.triangles
-    columns, local_tri = unique_bounded(tri[active], footprint.n_nodes)
-    xy = footprint.xy[columns]
+    columns, xy, local_tri = columns_over(footprint, active)
     walls = Walls(*(getattr(walls_all, name)[columns] for name in
                     ("bottom", "top", "present", "contact", "n_walls", "merged", "malformed", "widened")))
     if previous is not None:
-        rows = np.searchsorted(previous.columns, columns)
-        interfaces, anchored, levels = previous.interfaces[rows], previous.anchored[rows], previous.levels[rows]
+        rows = previous.layout.rows_of(columns)
+        interfaces, anchored, levels = previous.interfaces[rows], previous.anchored[rows], previous.layout.levels[rows]
         lowered = previous.wall_lowered_mm[rows]
         slot_layers, interface_levels = previous.slot_layers, previous.interface_levels
         smooth_info, exterior_summary = previous.smooth_info, previous.exterior_summary
     else:
         interfaces, anchored, lowered, levels, slot_layers, interface_levels, smooth_info, exterior_summary = _column_levels(
             xy, local_tri, z_head_all[columns], walls, z_ext_all[columns], rule, settings)
-    layout = _Built(columns, xy, local_tri, interfaces, anchored, lowered, levels, slot_layers, interface_levels,
-                    smooth_info, exterior_summary)
+    layout = ColumnLayout(columns, xy, local_tri, levels)
+    built = _Built(layout, interfaces, anchored, lowered, slot_layers, interface_levels, smooth_info, exterior_summary)
     if not with_cells:
-        return layout
-    n_layers = levels.shape[1] - 1
-    extruded = extrude_columns(xy, local_tri, levels)
-    topology = column_face_topology(extruded.wedges, local_tri, n_layers)
-
+        return built
+    n_layers = layout.n_layers
     table = _zone_table(local_tri, walls)
     slot_of_layer = np.repeat(np.arange(len(slot_layers)), slot_layers)
     cell_zone = table[:, slot_of_layer].ravel().astype(np.int32)
-    face_sets = {"headform": extruded.face_sets["bottom"], "exterior": extruded.face_sets["top"]}
-    lateral = extruded.face_sets["lateral"]
-    on_hole = _hole_side(footprint, active, local_tri, lateral[:, 0] // n_layers, lateral[:, 1])
-    face_sets["lateral"] = lateral[~on_hole]
-    face_sets["cut"] = lateral[on_hole]
-    # Level faces between layer k and k + 1 of one triangle: medium on one side, air on the other.
-    below = cell_zone.reshape(-1, n_layers)[:, :-1]
-    above = cell_zone.reshape(-1, n_layers)[:, 1:]
-    t_idx, k_idx = np.nonzero((below != MEDIUM) & (above == MEDIUM))
-    face_sets["respirator_inner"] = np.column_stack([t_idx * n_layers + k_idx, np.ones(len(t_idx), np.int64)])
-    t_idx, k_idx = np.nonzero((below == MEDIUM) & (above != MEDIUM))
-    face_sets["respirator_outer"] = np.column_stack([t_idx * n_layers + k_idx, np.ones(len(t_idx), np.int64)])
-    own, nei = topology.quad_owner, topology.quad_neighbour
-    inner = nei >= 0
-    zo = cell_zone[own]
-    zn = np.where(inner, cell_zone[np.maximum(nei, 0)], -1)
-    edge = inner & ((zo == MEDIUM) != (zn == MEDIUM))
-    face_sets["respirator_edge"] = np.column_stack([own[edge], topology.quad_owner_face[edge]]).astype(np.int64)
-    return replace(layout, local_points=extruded.points, wedges=extruded.wedges, cell_zone=cell_zone,
-                   cell_layer=extruded.cell_layer, cell_column=extruded.cell_column, face_sets=face_sets,
-                   topology=topology)
+
+    def face_sets(extruded_sets, topology):
+        sets = {"headform": extruded_sets["bottom"], "exterior": extruded_sets["top"]}
+        lateral = extruded_sets["lateral"]
+        on_hole = _hole_side(footprint, active, local_tri, lateral[:, 0] // n_layers, lateral[:, 1])
+        sets["lateral"] = lateral[~on_hole]
+        sets["cut"] = lateral[on_hole]
+        # Level faces between layer k and k + 1 of one triangle: medium on one side, air on the other.
+        below = cell_zone.reshape(-1, n_layers)[:, :-1]
+        above = cell_zone.reshape(-1, n_layers)[:, 1:]
+        t_idx, k_idx = np.nonzero((below != MEDIUM) & (above == MEDIUM))
+        sets["respirator_inner"] = np.column_stack([t_idx * n_layers + k_idx, np.ones(len(t_idx), np.int64)])
+        t_idx, k_idx = np.nonzero((below == MEDIUM) & (above != MEDIUM))
+        sets["respirator_outer"] = np.column_stack([t_idx * n_layers + k_idx, np.ones(len(t_idx), np.int64)])
+        own, nei = topology.quad_owner, topology.quad_neighbour
+        inner = nei >= 0
+        zo = cell_zone[own]
+        zn = np.where(inner, cell_zone[np.maximum(nei, 0)], -1)
+        edge = inner & ((zo == MEDIUM) != (zn == MEDIUM))
+        sets["respirator_edge"] = np.column_stack([own[edge], topology.quad_owner_face[edge]]).astype(np.int64)
+        return {k: v for k, v in sets.items() if len(v)}
+
+    return replace(built, cells=extrude_cells(layout, cell_zone, face_sets, _KINDS))
 
 
 def _hole_side(footprint: Footprint, active, local_tri, local_cell_tri, local_face) -> np.ndarray:

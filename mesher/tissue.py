@@ -72,9 +72,10 @@ class TissueResult:
         Face sets ``bone``, ``skin`` and ``lateral``.
     virtual : VirtualSurface
         The bone surface and the thickness per face vertex.
-    report : dict
-        JSON-ready: ``virtual`` (thickness report), ``mesh`` (the pipeline's),
-        ``seconds``, ``warnings``.
+    report : MeshReport
+        The mesh's report (problem ``"tissue"``) with the sections ``virtual``
+        (thickness report), ``method``, ``offset`` and ``landmarks``; seconds
+        include the virtual surface's and the total.
     mesh_result : MeshResult
         The pipeline's full result (frame, footprint, columns).
     """
@@ -128,14 +129,10 @@ def mesh_tissue(face: Surface, landmarks: LandmarkSet, settings=None, method: st
             progress(0.1 + 0.9 * fraction, stage)
 
     result = mesh_two_surfaces(virtual.surface, face, settings, progress=scaled, cancel=cancel)
-    report = {
-        "virtual": virtual.report,
-        "mesh": result.report,
-        "settings": settings.as_dict(),
-        "method": method,
-        "offset": offset,
-        "landmarks": landmarks.as_list(),
-        "seconds": {"virtual": seconds_virtual, "total": time.perf_counter() - start},
-        "warnings": list(virtual.warnings) + list(result.report.get("warnings", [])),
-    }
+    seconds = {"virtual": seconds_virtual, **result.report.seconds, "total": time.perf_counter() - start}
+    report = dataclasses.replace(
+        result.report, problem="tissue", seconds=seconds,
+        warnings=tuple(virtual.warnings) + tuple(result.report.warnings),
+        details={**result.report.details, "virtual": virtual.report, "method": method, "offset": offset,
+                 "landmarks": landmarks.as_list()})
     return TissueResult(result.mesh, virtual, report, result)

@@ -73,7 +73,7 @@ def case_figures(data: Path) -> dict:
 
     face = niosh_face()
     result = mesh_tissue(face, niosh_landmarks(face), tissue_settings())
-    out["tissue_niosh_face"] = _figures(result.mesh, result.report["mesh"])
+    out["tissue_niosh_face"] = _figures(result.mesh, result.report.get("mesh", result.report))
     return out
 
 

@@ -140,7 +140,7 @@ def test_two_planes_exact_counts_and_volume(rule, n_layers, refine, iterations):
     assert set(np.unique(mesh.cell_layer).tolist()) == set(range(n_layers))
     assert np.all(mesh.cell_zone == 0) and mesh.zone_names == ("volume",)
     assert mesh.cell_column.max() < len(result.footprint.triangles)
-    json.dumps(result.report)  # JSON-ready
+    json.dumps(result.report.as_dict())  # JSON-ready
 
 
 def test_graded_first_layer_is_the_requested_height_on_the_planes():
@@ -451,7 +451,7 @@ def test_real_pair_invariants(real_surfaces, pair, grid):
     result = mesh_two_surfaces(s1, mask, MeshSettings(grid_mm=grid))
     mesh = result.mesh
     check_mesh(mesh)
-    report = result.report
+    report = result.report.as_dict()
     assert report["counts"]["wedges"] == mesh.n_cells and report["counts"]["nodes"] == mesh.n_points
     assert report["frame"]["turned"] is False  # the mask is in front (+z) of the face
     # The paper's size at 1 mm is tens of thousands of wedges over thousands of mm^2.

@@ -106,35 +106,8 @@ def export_with_report(mesh, report: dict, args):
     return written, report
 
 
-def write_report(report: dict, path) -> None:
+def write_report(report, path) -> None:
+    """Write a report (MeshReport or dict) as JSON, atomically."""
+    report = report.as_dict() if hasattr(report, "as_dict") else report
     with atomic_output(path) as tmp:
         Path(tmp).write_text(json.dumps(report, indent=2, default=float) + "\n")
-
-
-def summary_lines(report: dict, output: str | None = None, fmt: str | None = None) -> list[str]:
-    """A few lines for the terminal: counts, left-out areas, time."""
-    c = report["counts"]
-    a = report["areas_mm2"]
-    seconds = sum(report["seconds"].values())
-    lines = [
-        f"{c['wedges']:,} wedges, {c['nodes']:,} nodes, {c['layers']} layers over "
-        f"{a['meshed']:.0f} mm^2 in {seconds:.2f} s"
-        + (f" -> {output} ({fmt})" if output else ""),
-    ]
-    left_out = {k[len('columns_'):] if k.startswith('columns_') else k: v for k, v in a.items()
-                if k not in ("meshed", "segment_k") and v > 0 and not k.endswith(("no_surface1", "no_surface2"))}
-    if left_out:
-        lines.append("left out (mm^2): " + ", ".join(f"{k} {v:.0f}" for k, v in left_out.items()))
-    t = report["thickness_mm"]
-    lines.append(f"gap {t['min']:.3g} to {t['max']:.3g} mm; volume {report['volume_mm3']:.6g} mm^3")
-    if "quality" in report:
-        q = report["quality"]
-        parts = []
-        for key in ("skewness", "aspect_ratio", "squish"):
-            if key in q.get("metrics", {}):
-                parts.append(f"max {key} {q['metrics'][key]['max']:.3g}")
-        if parts:
-            lines.append("quality: " + ", ".join(parts))
-    for warning in report.get("warnings", []):
-        lines.append(f"warning: {warning}")
-    return lines

@@ -113,19 +113,8 @@ def run(args) -> int:
     result = mesh_cfd(head, respirator, settings, exterior=exterior)
     report = {**result.report, "seconds": {"load": round(load_s, 6), **result.report["seconds"]}}
     written, report = export_with_report(result.mesh, report, args)
-    c, a = report["counts"], report["areas_mm2"]
-    zones = ", ".join(f"{k} {v:,}" for k, v in c["zone_cells"].items())
-    print(f"{c['wedges']:,} wedges, {c['nodes']:,} nodes, {c['layers']} layers {c['slot_layers']} over "
-          f"{a['meshed']:.0f} mm^2 in {sum(report['seconds'].values()):.2f} s -> {args.output} ({written.name})")
-    print(f"zones: {zones}; respirator columns {c['respirator_columns']}")
-    limit = report["respirator_slope_limit"]
-    if limit["columns_lowered"]:
-        print(f"respirator lowered by up to {limit['max_lowered_mm']:.2f} mm along z "
-              f"({limit['max_lowered_across_mm']:.2f} mm across the wall) in {limit['columns_lowered']:,} columns "
-              f"where it was steeper than slope {limit['max_wall_slope']:g} (--keep-steep-walls: as found)")
-    left = {k: round(v) for k, v in a.items() if k not in ("meshed", "segment_k") and v > 0}
-    if left:
-        print("left out (mm^2): " + ", ".join(f"{k} {v}" for k, v in left.items()))
-    for warning in report.get("warnings", []):
-        print(f"warning: {warning}")
+    from ..report import summary_lines
+
+    for line in summary_lines(report, args.output, written.name):
+        print(line)
     return 0

@@ -24,7 +24,8 @@ def run(args) -> int:
     from ..pipeline import MeshSettings, mesh_two_surfaces
     from ..surface import read_surface
     from ..quality_report import quality_report
-    from ._common import summary_lines, write_report
+    from ..report import summary_lines
+    from ._common import write_report
 
     folder = Path(args.output_dir)
     try:

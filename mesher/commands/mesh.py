@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ..tolerances import MAX_SLOPE
 from ._common import (add_layer_arguments, add_output_arguments, check_output_target, export_with_report,
-                      layers_from_args, positive_float, summary_lines)
+                      layers_from_args, positive_float)
 
 NAME = "mesh"
 HELP = "mesh the volume between two surfaces with layers of wedges"
@@ -105,6 +105,8 @@ def run(args) -> int:
     result = mesh_two_surfaces(s1, s2, settings)
     report = {**result.report, "seconds": {"load": round(load_s, 6), **result.report["seconds"]}}
     written, report = export_with_report(result.mesh, report, args)
+    from ..report import summary_lines
+
     for line in summary_lines(report, args.output, written.name):
         print(line)
     return 0
