@@ -6,6 +6,11 @@ The view is any object with ``sync(state)``, ``show_error(title, message)``,
 :class:`NullView` does all of that without a window, for tests and scripts.
 Long work runs in a worker thread started by :meth:`Controller.generate`; its
 progress and result come back through ``view.post``.
+
+Errors: a :class:`~mesher.errors.MesherError` is bad input and its message
+box says what to change. A :class:`~mesher.errors.InternalError` (and any
+unexpected exception of the meshing worker) is a bug: its message box says so
+and asks for a report. Neither changes the document, so the work is kept.
 """
 
 from __future__ import annotations
@@ -19,13 +24,17 @@ from pathlib import Path
 
 import numpy as np
 
-from mesher.errors import MesherError
+from mesher.errors import InternalError, MesherError
 
 from .state import MODES, AppState, Frame, Job, SurfaceSlot, write_json_atomic
 
 #: Progress updates from the worker are posted at most this often (s), so a
 #: fast pipeline cannot flood the main thread with redraws.
 PROGRESS_INTERVAL_S = 0.1
+
+#: Added to the message of an internal error: it is a bug, and the work is safe.
+BUG_NOTE = ("This is a bug in pentamesh, not a problem with your input. Your surfaces, landmarks "
+            "and settings are kept. Please report it with the session and its input files.")
 
 
 class NullView:
@@ -84,8 +93,17 @@ class Controller:
             self._after_edit()
 
     def _error(self, title: str, exc: Exception) -> None:
-        self.state.last_error = f"{title}: {exc}"
-        self.view.show_error(title, str(exc))
+        """Show bad input (or a refused action): the title and the error's message."""
+        self._show_error(title, str(exc))
+
+    def _bug(self, title: str, exc: BaseException) -> None:
+        """Show an internal error as a bug, with :data:`BUG_NOTE`; the state is left as it was."""
+        what = str(exc) if isinstance(exc, InternalError) else f"{type(exc).__name__}: {exc}"
+        self._show_error(f"{title}: internal error", f"{what}\n\n{BUG_NOTE}")
+
+    def _show_error(self, title: str, message: str) -> None:
+        self.state.last_error = f"{title}: {message}"
+        self.view.show_error(title, message)
         self.view.sync(self.state)
 
     def sync(self) -> None:
@@ -109,6 +127,9 @@ class Controller:
             surface = self.backend.read_surface(path, units)
         except MesherError as exc:
             self._error("Cannot open surface", exc)
+            return False
+        except InternalError as exc:
+            self._bug("Open surface", exc)
             return False
         role = role or ("surface1" if "surface1" not in self.state.surfaces else "surface2")
         self.state.surfaces[role] = SurfaceSlot(surface, role)
@@ -255,6 +276,9 @@ class Controller:
         except (MesherError, OSError) as exc:
             self._error("Import landmarks failed", exc)
             return False
+        except InternalError as exc:
+            self._bug("Import landmarks", exc)
+            return False
         by_name = {lm.name: lm for lm in read}
         merged = [by_name.pop(lm.name, lm) for lm in self.state.landmarks]
         merged += [lm for lm in read if lm.name in by_name]
@@ -269,6 +293,9 @@ class Controller:
             self.backend.write_landmarks(path, slot.surface, self.state.document)
         except (MesherError, ValueError, OSError) as exc:
             self._error("Export landmarks failed", exc)
+            return False
+        except InternalError as exc:
+            self._bug("Export landmarks", exc)
             return False
         self.state.status = f"wrote {Path(path).name}"
         self.view.sync(self.state)
@@ -296,6 +323,9 @@ class Controller:
             state.virtual = self.backend.virtual_surface(slot.surface, state.document)
         except (MesherError, ImportError) as exc:
             state.virtual_message = str(exc)
+        except InternalError as exc:
+            # Recomputed on every edit: a line in the panel, not a message box each time.
+            state.virtual_message = f"internal error (a bug; please report it): {exc}"
 
     # --- meshing (worker thread) -------------------------------------------------
     @property
@@ -372,8 +402,11 @@ class Controller:
     def _on_done(self, result, metrics, report, exc) -> None:
         self.state.job = None
         if exc is not None:
-            title = "Generate mesh failed" if isinstance(exc, MesherError) else "Generate mesh: internal error"
-            self._error(title, exc)
+            # The document is untouched and the last mesh (if any) stays on screen.
+            if isinstance(exc, MesherError):
+                self._error("Generate mesh failed", exc)
+            else:
+                self._bug("Generate mesh", exc)
             return
         if result is None:
             self.state.status = "mesh cancelled"
@@ -423,6 +456,9 @@ class Controller:
         except MesherError as exc:
             self._error("Export failed", exc)
             return False
+        except InternalError as exc:
+            self._bug("Export", exc)
+            return False
         self.state.status = f"exported {Path(path).name}"
         self.view.sync(self.state)
         return True
@@ -435,6 +471,9 @@ class Controller:
         except (MesherError, OSError) as exc:
             self._error("Save session failed", exc)
             return False
+        except InternalError as exc:
+            self._bug("Save session", exc)
+            return False
         self.state.mark_saved(path)
         self.clear_autosave()
         self.state.status = f"saved {Path(path).name}"
@@ -446,6 +485,9 @@ class Controller:
             return self.backend.load_session(path)
         except (MesherError, OSError) as exc:
             self._error(title, exc)
+            return None
+        except InternalError as exc:
+            self._bug(title.removesuffix(" failed"), exc)
             return None
 
     def _show_loaded(self, document, surfaces) -> None:
@@ -490,6 +532,8 @@ class Controller:
             self.clear_autosave()
         except OSError as exc:
             state.status = f"autosave failed: {exc}"
+        except InternalError as exc:
+            state.status = f"autosave failed: internal error (a bug; please report it): {exc}"
 
     def clear_autosave(self) -> None:
         if self.state.autosave_path is not None:

@@ -2,16 +2,26 @@
 
 Each subcommand is one module in :mod:`mesher.commands` defining ``NAME``,
 ``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``. Errors of the
-:class:`~mesher.errors.MesherError` family become one line on stderr and exit
-status 2; nothing is written on failure.
+:class:`~mesher.errors.MesherError` family (bad input) become one line on
+stderr and exit status 2. An :class:`~mesher.errors.InternalError`, or any
+other exception no check anticipated, is a bug: one line on stderr asking for
+a report, and exit status 1. Nothing is written on failure. With
+``PENTAMESH_DEBUG=1`` in the environment the traceback is printed first.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
+
+#: Environment variable that makes every error print its traceback first.
+DEBUG_VARIABLE = "PENTAMESH_DEBUG"
+
+#: Exit statuses of :func:`main`.
+EXIT_OK, EXIT_BUG, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 class _Parser(argparse.ArgumentParser):
@@ -37,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="pentamesh",
         description="Layered wedge (pentahedral) volume meshes between unclosed surfaces.",
+        epilog="Exit status: 0 done, 1 internal error (a bug: please report it), 2 bad input. "
+               f"{DEBUG_VARIABLE}=1 prints the traceback of an error.",
     )
     parser.add_argument("--version", action="version", version=f"pentamesh {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -48,8 +60,39 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Run the command line; returns the exit status (0 ok, 2 bad input)."""
+    """Run the command line.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``pentamesh``; by default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        0 done, 1 internal error (a bug), 2 bad input (or bad arguments, by
+        ``SystemExit`` from argparse), 130 interrupted.
+    """
     from .errors import MesherError
+
+    try:
+        return _run(argv)
+    except MesherError as exc:
+        return _fail(EXIT_BAD_INPUT, f"pentamesh: error: {_one_line(exc)}")
+    except MemoryError:
+        return _fail(EXIT_BAD_INPUT, "pentamesh: error: out of memory; use a coarser grid or fewer layers")
+    except BrokenPipeError:
+        # The reader of our output went away (e.g. `| head`); not an error of ours.
+        sys.stderr.close()
+        return EXIT_OK
+    except KeyboardInterrupt:
+        return _fail(EXIT_INTERRUPTED, "pentamesh: interrupted; nothing was written")
+    except Exception as exc:  # InternalError, or a bug that no check anticipated
+        return _fail(EXIT_BUG, internal_error_line(exc))
+
+
+def _run(argv) -> int:
+    """Parse ``argv`` and run its subcommand; errors propagate to :func:`main`."""
     from .resources import prefer_small_pages
 
     prefer_small_pages()  # before the commands import numpy
@@ -57,22 +100,44 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()
-        return 2
-    try:
-        return int(args._run(args) or 0)
-    except MesherError as exc:
-        print(f"pentamesh: error: {exc}", file=sys.stderr)
-        return 2
-    except MemoryError:
-        print("pentamesh: error: out of memory; use a coarser grid or fewer layers", file=sys.stderr)
-        return 2
-    except BrokenPipeError:
-        # The reader of our output went away (e.g. `| head`); not an error of ours.
-        sys.stderr.close()
-        return 0
-    except KeyboardInterrupt:
-        print("pentamesh: interrupted; nothing was written", file=sys.stderr)
-        return 130
+        return EXIT_BAD_INPUT
+    return int(args._run(args) or 0)
+
+
+def internal_error_line(exc: BaseException) -> str:
+    """The one stderr line of a bug: what went wrong and the request to report it.
+
+    Parameters
+    ----------
+    exc : BaseException
+        An :class:`~mesher.errors.InternalError` (its message is shown as
+        is) or any unexpected exception (shown with its type, since e.g. a
+        ``KeyError``'s message alone is just a key).
+    """
+    from .errors import InternalError
+
+    text = _one_line(exc)
+    if isinstance(exc, InternalError) and text:
+        what = text
+    else:
+        what = f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+    hint = "" if os.environ.get(DEBUG_VARIABLE) else f" ({DEBUG_VARIABLE}=1 shows the traceback)"
+    return f"pentamesh: internal error: {what}; please report it with the command and input files{hint}"
+
+
+def _one_line(exc: BaseException) -> str:
+    """The exception's message on one line (its lines joined by "; ")."""
+    return "; ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+
+
+def _fail(status: int, line: str) -> int:
+    """Print ``line`` on stderr (after the traceback, with PENTAMESH_DEBUG=1); return ``status``."""
+    if os.environ.get(DEBUG_VARIABLE):
+        import traceback
+
+        traceback.print_exc(file=sys.stderr)
+    print(line, file=sys.stderr)
+    return status
 
 
 if __name__ == "__main__":
