@@ -10,7 +10,7 @@ Geometry shared by the metrics
 ------------------------------
 - Face area vectors ``A_i`` point out of the cell: ``A = (p1 - p0) x (p2 - p0) / 2``
   for a triangle and ``A = (p2 - p0) x (p3 - p1) / 2`` (the vector area of the
-  loop) for a quad, faces and node order as in :data:`mesher.volume.WEDGE_FACES`.
+  loop) for a quad, faces and node order as in :data:`mesher.wedge.WEDGE_FACES`.
 - Face centroids: the vertex mean for triangles; for quads the area centroid of
   the split into triangles (p0, p1, p2) and (p0, p2, p3), each weighted by its
   area projected on ``A``. Exact for planar quads (all of pentamesh's).
@@ -32,7 +32,7 @@ import numpy as np
 
 from . import vec3
 from .topology import FaceTopology, face_topology
-from .volume import VolumeMesh, wedge_volumes
+from .wedge import wedge_volumes
 
 #: The 9 edges of a wedge as (tail, head) node pairs: bottom, top, vertical.
 EDGES = ((0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 3), (0, 3), (1, 4), (2, 5))
@@ -132,7 +132,7 @@ class CellQuality:
     centroid : (k, 3) float64
         Volume centroid of each cell (mm).
     nonpositive : (k,) bool
-        Cells whose :func:`mesher.volume.wedge_volumes` is zero or negative:
+        Cells whose :func:`mesher.wedge.wedge_volumes` is zero or negative:
         the same test the exporters refuse a mesh on.
     """
 
@@ -166,7 +166,7 @@ class CellQuality:
 # 9 edges, the 5 faces, the 12 quad corners) makes one numpy call do the work
 # of many, which is what the time went into when each row was its own array.
 # Wedge node k + 3 lies above node k, and quad k is (k, k+1, k+4, k+3) with
-# k + 1 taken mod 3 (:data:`mesher.volume.WEDGE_FACES`).
+# k + 1 taken mod 3 (:data:`mesher.wedge.WEDGE_FACES`).
 
 _RAD_TO_DEG = 180.0 / np.pi
 
@@ -213,7 +213,7 @@ def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> Non
         :class:`CellQuality` as (n,), ``orthogonal_quality`` holding only the
         face term ``min_i cos(A_i, f_i)``, ``centroid`` (3, n), and
         ``maybe_nonpositive`` (n,) bool: the cells whose volume by
-        :func:`mesher.volume.wedge_volumes` may be <= 0 (the others are
+        :func:`mesher.wedge.wedge_volumes` may be <= 0 (the others are
         provably positive).
     """
     n = wedges_t.shape[1]
@@ -459,7 +459,9 @@ def cell_quality(
     -------
     CellQuality
     """
-    if isinstance(mesh, VolumeMesh):
+    if hasattr(mesh, "wedges"):
+        # A VolumeMesh, recognised by its arrays: mesher.volume imports this
+        # module (for VolumeMesh.quality), so this one must not import it.
         points, wedges = mesh.points, mesh.wedges
     else:
         if wedges is None:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .indexing import index_dtype
-from .volume import WEDGE_FACES
+from .wedge import WEDGE_FACES
 
 
 @dataclass(frozen=True)

@@ -24,14 +24,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-#: Node indices (within a wedge) of each local face, outward by right-hand rule.
-WEDGE_FACES = (
-    (0, 2, 1),
-    (3, 4, 5),
-    (0, 1, 4, 3),
-    (1, 2, 5, 4),
-    (2, 0, 3, 5),
-)
+# Defined in mesher.wedge (which topology and quality import instead of this
+# module, so that no import cycle runs through here); exporters and checks
+# import them from here as well.
+from .wedge import WEDGE_FACES, WEDGE_TETRAHEDRA, wedge_volumes
 
 
 @dataclass(frozen=True)
@@ -184,31 +180,3 @@ def faces_to_nodes(wedges: np.ndarray, cell_faces: np.ndarray) -> list[np.ndarra
             nodes[pick] = wedges[rows[pick, 0]][:, list(WEDGE_FACES[local])]
         out.append(nodes)
     return out
-
-
-#: The three tetrahedra a wedge is split into (exact for planar quad faces).
-WEDGE_TETRAHEDRA = ((0, 1, 2, 3), (1, 2, 3, 4), (2, 3, 4, 5))
-
-
-def wedge_volumes(points: np.ndarray, wedges: np.ndarray) -> np.ndarray:
-    """Exact volumes of linear wedges (mm^3), negative when inverted.
-
-    The wedge is split into three tetrahedra along its bilinear quad faces'
-    diagonals in a consistent way; for wedges with planar faces (all of
-    pentamesh's, whose side edges are parallel to one axis) this is exact.
-
-    Parameters
-    ----------
-    points : (n, 3) float64
-    wedges : (k, 6) int64
-
-    Returns
-    -------
-    (k,) float64
-    """
-    p = points[wedges]
-
-    def tet(a, b, c, d):
-        return np.einsum("ij,ij->i", p[:, b] - p[:, a], np.cross(p[:, c] - p[:, a], p[:, d] - p[:, a])) / 6.0
-
-    return sum(tet(*corners) for corners in WEDGE_TETRAHEDRA)
