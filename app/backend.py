@@ -166,12 +166,14 @@ class MesherBackend:
         return [(f.name, f.description, f.extensions) for f in FORMATS.values()]
 
     def export(self, mesh, path, fmt: str | None, sets) -> None:
-        """Write ``mesh`` with only the face sets in ``sets``."""
+        """Write ``mesh`` with only the face sets in ``sets``.
+
+        With every set chosen the file is the one ``pentamesh`` writes for
+        the same mesh, byte for byte (see :func:`with_face_sets`).
+        """
         from mesher.export import write_mesh
 
-        keep = {k: v for k, v in mesh.face_sets.items() if k in set(sets)}
-        kinds = {k: v for k, v in mesh.face_set_kinds.items() if k in keep}
-        write_mesh(dataclasses.replace(mesh, face_sets=keep, face_set_kinds=kinds), path, fmt)
+        write_mesh(with_face_sets(mesh, sets), path, fmt)
 
     # --- landmark files -----------------------------------------------------
     def read_landmarks(self, path, face, document: Document) -> tuple:
@@ -345,6 +347,35 @@ class MesherBackend:
         if not hasattr(frame, "rotation"):
             frame = frame_from_axis(frame)
         return Frame.from_arrays(frame.origin, frame.rotation, how if how not in (None, "identity") else "session")
+
+
+def with_face_sets(mesh, sets):
+    """``mesh`` with only the face sets named in ``sets``, keeping what the mesher seeded.
+
+    Parameters
+    ----------
+    mesh : mesher.volume.VolumeMesh
+    sets : iterable of str
+        Names of the face sets to keep; names the mesh lacks are ignored.
+
+    Returns
+    -------
+    mesher.volume.VolumeMesh
+        ``mesh`` itself when it has no other sets. Otherwise a copy with the
+        other sets left out, seeded with ``mesh``'s face topology and wedge
+        volumes: a plain ``dataclasses.replace`` would drop them, and the
+        exporters would then number the faces in another order than the
+        command line's (the mesher seeds its column topology, a recomputed
+        one is sorted by node).
+    """
+    chosen = set(sets)
+    if chosen >= set(mesh.face_sets):
+        return mesh
+    keep = {name: faces for name, faces in mesh.face_sets.items() if name in chosen}
+    kinds = {name: kind for name, kind in mesh.face_set_kinds.items() if name in keep}
+    subset = dataclasses.replace(mesh, face_sets=keep, face_set_kinds=kinds)
+    # Both depend on the points and wedges only, which the copy shares.
+    return subset.seed(topology=mesh.topology, volumes=mesh.cell_volumes())
 
 
 def entry_from_landmark(lm) -> LandmarkEntry:
