@@ -4,7 +4,10 @@
   ``checkMesh`` (topology, negative volumes, skewness, non-orthogonality).
 - :func:`run_calculix`: CalculiX ``ccx`` on an Abaqus ``.inp`` of C3D6 wedges
   (an inverted wedge stops it with ``nonpositive jacobian``).
-- :func:`vtk_read_volumes`: VTK's own reader and cell-size filter on a ``.vtu``.
+- :func:`vtk_read_volumes`: VTK's own reader and cell-size filter on a ``.vtu``;
+  :func:`vtk_clip_volume` and :func:`vtk_cut_cell_data` clip and slice it.
+- :func:`vtk93_cell_sizes` (and ``vtk93_*`` beside the others): the same under
+  VTK 9.3.1, the old linear-wedge order, in the environment ``.judges/vtk93``.
 
 A missing program skips the test that needs it, with the reason (the program
 and how to install it), on a machine without the judges (``pip install .``
@@ -473,3 +476,220 @@ def vtk_cell_types(path) -> np.ndarray:
     reader.SetFileName(str(path))
     reader.Update()
     return np.asarray(vtk_to_numpy(reader.GetOutput().GetCellTypesArray()))
+
+
+def _vtk_cut_output(path, origin, normal, table_based: bool, slice_: bool, keep_cell_data: bool):
+    """A ``.vtu`` read by VTK and clipped (or sliced) by a plane; the filter's output."""
+    try:
+        from vtkmodules.vtkCommonDataModel import vtkPlane
+        from vtkmodules.vtkFiltersCore import vtkCutter
+        from vtkmodules.vtkFiltersGeneral import vtkClipDataSet, vtkTableBasedClipDataSet
+        from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+    except ImportError as exc:  # pragma: no cover - CI installs vtk
+        unavailable(f"the vtk Python package is not installed ({exc})")
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(path)
+    reader = vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    grid = reader.GetOutput()
+    if not keep_cell_data:
+        grid.GetCellData().Initialize()
+    plane = vtkPlane()
+    plane.SetOrigin(*map(float, origin))
+    plane.SetNormal(*map(float, normal))
+    if slice_:
+        cut = vtkCutter()
+        cut.SetCutFunction(plane)
+    else:
+        cut = vtkTableBasedClipDataSet() if table_based else vtkClipDataSet()
+        cut.SetClipFunction(plane)
+    cut.SetInputData(grid)
+    cut.Update()
+    return cut.GetOutput()
+
+
+def vtk_clip_volume(path, origin, normal, table_based: bool = False) -> float:
+    """Signed volume VTK gives the part of a ``.vtu`` on the side a plane's normal points to.
+
+    The file is clipped with ``vtkClipDataSet`` (or ``vtkTableBasedClipDataSet``,
+    as ParaView's Clip) and the pieces' volumes summed with ``vtkCellSizeFilter``:
+    a clip that keeps the geometry but turns the pieces inside out gives a
+    negative sum. The cell data is dropped first: VTK reads it out of bounds
+    when it clips Lagrange cells, and VTK 9.3 can crash doing so (see
+    :mod:`mesher.export.meshio_formats`); this judge is about the geometry.
+
+    Parameters
+    ----------
+    path : str or Path
+    origin : (3,) float
+        A point of the plane (file units, mm for pentamesh).
+    normal : (3,) float
+        The plane's normal; the part it points into is kept.
+    table_based : bool
+        Use ``vtkTableBasedClipDataSet`` instead of ``vtkClipDataSet``.
+
+    Returns
+    -------
+    float
+        Sum of the signed volumes of the kept cells (file units^3).
+
+    Raises
+    ------
+    JudgeUnavailable
+        The ``vtk`` Python package is not installed (where judges are required).
+    FileNotFoundError
+    """
+    out = _vtk_cut_output(path, origin, normal, table_based, False, keep_cell_data=False)
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkFiltersVerdict import vtkCellSizeFilter
+
+    sizes = vtkCellSizeFilter()
+    sizes.SetInputData(out)
+    sizes.ComputeVertexCountOff()
+    sizes.ComputeLengthOff()
+    sizes.ComputeAreaOff()
+    sizes.Update()
+    volume = sizes.GetOutput().GetCellData().GetArray("Volume")
+    return float(vtk_to_numpy(volume).sum()) if volume is not None else 0.0
+
+
+def vtk_cut_cell_data(path, origin, normal, name: str, slice_: bool = False) -> np.ndarray:
+    """One cell data array on the pieces of a ``.vtu`` clipped or sliced by a plane.
+
+    ``vtkTableBasedClipDataSet`` is what ParaView's Clip runs, ``vtkCutter``
+    what its Slice runs; every piece should carry the value of the cell it
+    was cut from.
+
+    Parameters
+    ----------
+    path : str or Path
+    origin, normal : (3,) float
+        The plane, as for :func:`vtk_clip_volume`.
+    name : str
+        A cell data array of the file.
+    slice_ : bool
+        Slice (``vtkCutter``: polygons) instead of clip.
+
+    Returns
+    -------
+    (j,) array
+        The array's values on the ``j`` pieces.
+    """
+    out = _vtk_cut_output(path, origin, normal, True, bool(slice_), keep_cell_data=True)
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    array = out.GetCellData().GetArray(name)
+    if array is None:
+        raise KeyError(f"{path}: the cut output has no cell data {name!r}")
+    return np.asarray(vtk_to_numpy(array)).copy()
+
+
+def vtk_field_data(path) -> dict:
+    """The field data of a ``.vtu`` as VTK's reader sees it: name -> (j,) array."""
+    try:
+        from vtkmodules.util.numpy_support import vtk_to_numpy
+        from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+    except ImportError as exc:  # pragma: no cover - CI installs vtk
+        unavailable(f"the vtk Python package is not installed ({exc})")
+
+    reader = vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    fields = reader.GetOutput().GetFieldData()
+    arrays = (fields.GetAbstractArray(i) for i in range(fields.GetNumberOfArrays()))
+    return {a.GetName(): np.asarray(vtk_to_numpy(a)) for a in arrays if hasattr(a, "GetNumberOfComponents")}
+
+
+# --------------------------------------------------------------------------- VTK 9.3 (older ParaView)
+
+#: Python of the second virtual environment that holds VTK 9.3.1 (and numpy < 2):
+#: the linear wedge's node order of VTK <= 9.6, i.e. of ParaView up to 6.1.
+VTK93_PYTHON = Path(__file__).resolve().parents[1] / ".judges" / "vtk93" / "bin" / "python"
+
+#: The functions of this module that :func:`_vtk93` may run in that environment.
+_VTK93_FUNCTIONS = ("vtk_read_volumes", "vtk_clip_volume", "vtk_cut_cell_data", "vtk_field_data")
+
+
+def _vtk93(function: str, path, *args, timeout: float = JUDGE_TIMEOUT_S):
+    """Run one VTK function of this module under VTK 9.3.1 (a subprocess) and return its result.
+
+    The subprocess runs this very file (``python judges.py FUNCTION PATH OUT.npz
+    ARGS_JSON``), so VTK 9.3 and the VTK of the test process run the same code.
+    """
+    import json
+    import tempfile
+
+    if function not in _VTK93_FUNCTIONS:
+        raise ValueError(f"function {function!r}; expected one of {_VTK93_FUNCTIONS}")
+    if not VTK93_PYTHON.is_file():
+        unavailable(f"{VTK93_PYTHON} is missing; expected a virtual environment with vtk==9.3.1 and numpy<2 "
+                    "(run scripts/install.sh)")
+    path = Path(path).resolve()
+    if not path.is_file():
+        raise FileNotFoundError(path)
+    with tempfile.TemporaryDirectory() as folder:
+        out = Path(folder, "result.npz")
+        argv = [str(VTK93_PYTHON), str(Path(__file__).resolve()), function, str(path), str(out), json.dumps(args)]
+        status, text = _run(argv, folder, dict(os.environ, PYTHONPATH=""), timeout)
+        if status != 0 or not out.is_file():
+            raise RuntimeError(f"[judge] VTK 9.3 {function}({path}) -> exit {status}\n{text[-3000:]}")
+        with np.load(out, allow_pickle=False) as saved:
+            version = str(saved["vtk_version"])
+            if not version.startswith("9.3."):
+                unavailable(f"{VTK93_PYTHON} has VTK {version}; expected 9.3.x (run scripts/install.sh)")
+            if function == "vtk_field_data":
+                return {key[len("field:"):]: saved[key] for key in saved.files if key.startswith("field:")}
+            return saved["result"]
+
+
+def vtk93_cell_sizes(path) -> np.ndarray:
+    """Like :func:`vtk_read_volumes`, but as VTK 9.3.1 computes them (old linear-wedge order).
+
+    Returns
+    -------
+    (k,) float64
+        Signed cell volumes (file units^3).
+
+    Raises
+    ------
+    JudgeUnavailable
+        ``.judges/vtk93`` is missing or holds another VTK, where judges are
+        required (elsewhere the test is skipped with the reason).
+    """
+    return np.asarray(_vtk93("vtk_read_volumes", path), dtype=np.float64)
+
+
+def vtk93_clip_volume(path, origin, normal, table_based: bool = False) -> float:
+    """Like :func:`vtk_clip_volume`, under VTK 9.3.1."""
+    return float(_vtk93("vtk_clip_volume", path, [float(v) for v in origin], [float(v) for v in normal],
+                        bool(table_based)))
+
+
+def vtk93_cut_cell_data(path, origin, normal, name: str, slice_: bool = False) -> np.ndarray:
+    """Like :func:`vtk_cut_cell_data`, under VTK 9.3.1."""
+    return np.asarray(_vtk93("vtk_cut_cell_data", path, [float(v) for v in origin], [float(v) for v in normal],
+                             str(name), bool(slice_)))
+
+
+def vtk93_field_data(path) -> dict:
+    """Like :func:`vtk_field_data`, under VTK 9.3.1."""
+    return _vtk93("vtk_field_data", path)
+
+
+if __name__ == "__main__":
+    # The VTK 9.3 subprocess of _vtk93: FUNCTION PATH OUT.npz ARGS_JSON.
+    import json
+    import sys
+
+    from vtkmodules.vtkCommonCore import vtkVersion
+
+    name, source, target, extra = sys.argv[1:5]
+    if name not in _VTK93_FUNCTIONS:
+        sys.exit(f"unknown function {name!r}; expected one of {_VTK93_FUNCTIONS}")
+    value = globals()[name](source, *json.loads(extra))
+    if isinstance(value, dict):
+        np.savez(target, vtk_version=vtkVersion.GetVTKVersion(), **{f"field:{k}": v for k, v in value.items()})
+    else:
+        np.savez(target, vtk_version=vtkVersion.GetVTKVersion(), result=np.asarray(value))
