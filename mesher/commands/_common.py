@@ -80,8 +80,28 @@ def check_output_target(args) -> None:
             raise ExportError(f"{target}: folder {folder} does not exist")
 
 
+def format_notice(written, fmt: str | None) -> str | None:
+    """One summary line when the extension chose a format some readers take wrongly, else None.
+
+    Gmsh 4.1 is the default for ``.msh``, and OpenFOAM v1912's ``gmshToFoam``
+    silently makes negative cells from it (see :mod:`mesher.export.gmsh41`).
+
+    Parameters
+    ----------
+    written : MeshFormat
+        The format :func:`mesher.export.write_mesh` wrote.
+    fmt : str or None
+        The ``--format`` given; None when the extension chose.
+    """
+    if fmt is None and written.name == "gmsh":
+        return "wrote Gmsh MSH 4.1 (the .msh default); for OpenFOAM's gmshToFoam write --format gmsh22"
+    return None
+
+
 def export_with_report(mesh, report: dict, args):
     """Write the mesh (timed) and, with ``--report``, the report with its quality section.
+
+    Prints the :func:`format_notice` line, if any, on stdout.
 
     Returns
     -------
@@ -101,6 +121,8 @@ def export_with_report(mesh, report: dict, args):
     start = time.perf_counter()
     written = write_mesh(mesh, args.output, args.format, force=args.force)
     report["seconds"] = {**report.get("seconds", {}), "export": round(time.perf_counter() - start, 6)}
+    if notice := format_notice(written, args.format):
+        print(notice)
     if getattr(args, "report", None):
         write_report(report, args.report)
     return written, report
