@@ -97,10 +97,10 @@ def test_febio_reads_back_with_counts_ids_and_outward_facets(tmp_path):
 
 # --------------------------------------------------------------------------- VTU
 
-def test_vtu_positive_in_vtk97_and_legacy_is_the_mirror(tmp_path):
+def test_vtu_linear_positive_in_vtk97_and_the_default_is_the_mirror(tmp_path):
     mesh = two_zone_mesh()
-    write_mesh(mesh, tmp_path / "new.vtu")
-    write_mesh(mesh, tmp_path / "old.vtu", fmt="vtu-legacy")
+    write_mesh(mesh, tmp_path / "new.vtu", fmt="vtu-linear")
+    write_mesh(mesh, tmp_path / "old.vtu")
     volumes = vtk_read_volumes(tmp_path / "new.vtu")
     np.testing.assert_allclose(volumes, mesh.cell_volumes(), rtol=1e-12)
     # The legacy file holds the other convention: VTK 9.7 sees exactly the
@@ -180,7 +180,7 @@ def test_convert_gmsh22_to_fluent_keeps_zones_and_sets(tmp_path, capsys):
 
 def test_convert_reorders_a_file_in_the_other_wedge_convention(tmp_path, capsys):
     mesh = block_wedge_mesh(2, 2, 2)
-    write_mesh(mesh, tmp_path / "in.vtu")  # VTK 9.7 order; meshio reads it as the old one
+    write_mesh(mesh, tmp_path / "in.vtu", fmt="vtu-linear")  # VTK 9.7 order; meshio reads it as the old one
     assert main(["convert", str(tmp_path / "in.vtu"), str(tmp_path / "out.inp")]) == 0
     assert "reordered" in capsys.readouterr().out
     back = meshio.read(tmp_path / "out.inp")

@@ -1,6 +1,9 @@
-"""The VTU wedge convention: the default ``.vtu`` is right in VTK 9.3 and 9.7, in
-meshio and on the way to CalculiX; ``vtu-linear`` and ``vtu-legacy`` are each
-right in the VTK they are for (see :mod:`mesher.export.meshio_formats`).
+"""The VTU wedge convention (see :mod:`mesher.export.meshio_formats`): the default
+``.vtu`` is right in VTK 9.3 (every ParaView through 6.1), in meshio and on the
+way to CalculiX, ``vtu-linear`` in VTK 9.7, each clipping and slicing with its
+cell data; ``vtu-lagrange`` has the right volume in both VTK, and the VTK
+defect that keeps it from being the default (cell data on clipped pieces) is
+pinned.
 
 VTK 9.7 reads in this process; VTK 9.3 (the old linear-wedge order, as in
 ParaView up to 6.1) runs in the judge environment ``.judges/vtk93``.
@@ -32,9 +35,9 @@ MASK = "respirators/invert_m_on_niosh_medium.stl"
 
 #: The convention array each VTU format must carry: VTK cell type, then the file order.
 CONVENTIONS = {
-    "vtu": [73, 0, 1, 2, 3, 4, 5],
+    "vtu": [13, *OLD_VTK_WEDGE_ORDER],
     "vtu-linear": [13, 0, 1, 2, 3, 4, 5],
-    "vtu-legacy": [13, *OLD_VTK_WEDGE_ORDER],
+    "vtu-lagrange": [73, 0, 1, 2, 3, 4, 5],
 }
 
 
@@ -69,9 +72,15 @@ def centre_plane(mesh):
 # --------------------------------------------------------------------------- VTK
 
 @pytest.mark.judge
-def test_default_vtu_is_positive_in_vtk97_and_vtk93(tmp_path, mesh):
+def test_default_vtu_is_the_one_every_paraview_release_reads():
+    assert FORMATS["vtu"].default and "VTK <= 9.6" in FORMATS["vtu"].description
+    assert "VTK >= 9.7" in FORMATS["vtu-linear"].description
+
+
+@pytest.mark.judge
+def test_lagrange_vtu_is_positive_in_vtk97_and_vtk93(tmp_path, mesh):
     path = tmp_path / "mesh.vtu"
-    assert write_mesh(mesh, path).name == "vtu"
+    assert write_mesh(mesh, path, fmt="vtu-lagrange").name == "vtu-lagrange"
     assert (vtk_cell_types(path) == 73).all()
     expected = mesh.cell_volumes()
     for version, volumes in (("9.7", vtk_read_volumes(path)), ("9.3", vtk93_cell_sizes(path))):
@@ -83,10 +92,10 @@ def test_default_vtu_is_positive_in_vtk97_and_vtk93(tmp_path, mesh):
 
 
 @pytest.mark.judge
-def test_default_vtu_clips_to_a_positive_half_in_both_vtk(tmp_path, mesh):
+def test_lagrange_vtu_clips_to_a_positive_half_in_both_vtk(tmp_path, mesh):
     """Both clip filters of both VTK versions keep the same, right-side-out half."""
     path = tmp_path / "mesh.vtu"
-    write_mesh(mesh, path)
+    write_mesh(mesh, path, fmt="vtu-lagrange")
     origin, normal = centre_plane(mesh)
     halves = {
         (version, table): clip(path, origin, normal, table_based=table)
@@ -95,7 +104,7 @@ def test_default_vtu_clips_to_a_positive_half_in_both_vtk(tmp_path, mesh):
     }
     # Reference: the linear wedge in the order each VTK wants.
     write_mesh(mesh, tmp_path / "linear.vtu", fmt="vtu-linear")
-    write_mesh(mesh, tmp_path / "legacy.vtu", fmt="vtu-legacy")
+    write_mesh(mesh, tmp_path / "legacy.vtu")
     reference = vtk_clip_volume(tmp_path / "linear.vtu", origin, normal)
     assert vtk93_clip_volume(tmp_path / "legacy.vtu", origin, normal, table_based=True) == pytest.approx(reference)
     total = mesh.cell_volumes().sum()
@@ -110,7 +119,7 @@ def test_default_vtu_clips_to_a_positive_half_in_both_vtk(tmp_path, mesh):
                    "VTK has fixed it: update that docstring")
 def test_vtk_clips_lagrange_wedges_with_their_cell_data(tmp_path, niosh_mesh):
     path = tmp_path / "mesh.vtu"
-    write_mesh(niosh_mesh, path)
+    write_mesh(niosh_mesh, path, fmt="vtu-lagrange")
     origin, normal = centre_plane(niosh_mesh)
     own = niosh_mesh.quality.as_dict()["skewness"]
     for slice_ in (False, True):
@@ -120,7 +129,7 @@ def test_vtk_clips_lagrange_wedges_with_their_cell_data(tmp_path, niosh_mesh):
 @pytest.mark.judge
 @pytest.mark.parametrize("fmt, right, wrong", [
     ("vtu-linear", "9.7", "9.3"),
-    ("vtu-legacy", "9.3", "9.7"),
+    ("vtu", "9.3", "9.7"),
 ])
 def test_linear_variants_are_right_in_the_vtk_they_are_for(tmp_path, niosh_mesh, fmt, right, wrong):
     """Positive in their VTK, mirrored in the other, tagged, and (the documented way to clip
@@ -153,16 +162,17 @@ def test_every_vtu_names_its_wedge_convention(tmp_path, fmt):
         np.testing.assert_array_equal(fields[WEDGE_CONVENTION_FIELD], CONVENTIONS[fmt], err_msg=version)
     np.testing.assert_array_equal(read_quietly(path).field_data[WEDGE_CONVENTION_FIELD], CONVENTIONS[fmt])
     head = path.read_bytes()[:400].decode("utf-8", "replace")
-    assert ("VTK_LAGRANGE_WEDGE (73)" if fmt == "vtu" else "VTK_WEDGE (13)") in head
+    assert ("VTK_LAGRANGE_WEDGE (73)" if fmt == "vtu-lagrange" else "VTK_WEDGE (13)") in head
 
 
 # --------------------------------------------------------------------------- meshio and pentamesh's reader
 
-def test_default_vtu_through_meshio_is_positive_with_its_cell_data(tmp_path, mesh):
+@pytest.mark.parametrize("fmt, block", [("vtu", "wedge"), ("vtu-lagrange", "VTK_LAGRANGE_WEDGE")])
+def test_vtu_through_meshio_is_positive_with_its_cell_data(tmp_path, mesh, fmt, block):
     path = tmp_path / "mesh.vtu"
-    write_mesh(mesh, path)
+    write_mesh(mesh, path, fmt=fmt)
     back = read_quietly(path)
-    assert [block.type for block in back.cells] == ["VTK_LAGRANGE_WEDGE"]
+    assert [b.type for b in back.cells] == [block]
     wedges = back.cells[0].data
     volumes = wedge_volumes(back.points, wedges)  # Gmsh order: det[x1 - x0, x2 - x0, x3 - x0] > 0
     assert (volumes > 0).all(), f"meshio reads {int((volumes <= 0).sum())} of {len(volumes)} wedges inside out"
@@ -175,9 +185,10 @@ def test_default_vtu_through_meshio_is_positive_with_its_cell_data(tmp_path, mes
         np.testing.assert_array_equal(data[name], values, err_msg=name)
 
 
-def test_quality_command_and_reader_take_the_default_vtu_as_it_is(tmp_path, capsys, mesh):
+@pytest.mark.parametrize("fmt", ["vtu", "vtu-lagrange"])
+def test_quality_command_and_reader_take_the_vtu_as_it_is(tmp_path, capsys, mesh, fmt):
     path = tmp_path / "mesh.vtu"
-    write_mesh(mesh, path)
+    write_mesh(mesh, path, fmt=fmt)
     back, reordered = read_volume_mesh(path)
     assert not reordered, "the reader had to guess the wedge order"
     np.testing.assert_array_equal(back.wedges, mesh.wedges)
@@ -204,7 +215,7 @@ def test_reader_refuses_higher_order_lagrange_wedges(tmp_path, capsys):
 def test_meshio_cannot_write_the_lagrange_wedge_name(tmp_path):
     """What the module docstring tells meshio users: rename the block before writing Abaqus."""
     path = tmp_path / "mesh.vtu"
-    write_mesh(two_zone_mesh(), path)
+    write_mesh(two_zone_mesh(), path, fmt="vtu-lagrange")
     back = read_quietly(path)
     assert back.cells[0].type == "VTK_LAGRANGE_WEDGE"
     with pytest.raises(KeyError, match="VTK_LAGRANGE_WEDGE"):
@@ -215,11 +226,11 @@ def test_meshio_cannot_write_the_lagrange_wedge_name(tmp_path):
 
 @pytest.mark.judge
 def test_meshio_route_to_calculix_has_no_inverted_wedge(tmp_path, niosh_mesh):
-    """meshio user: read the default VTU, rename the block as documented, write Abaqus, run ccx."""
+    """meshio user: read the default VTU, write Abaqus, run ccx."""
     mesh = niosh_mesh
     write_mesh(mesh, tmp_path / "mesh.vtu")
     back = read_quietly(tmp_path / "mesh.vtu")
-    back.cells = [meshio.CellBlock("wedge", b.data) if b.type == "VTK_LAGRANGE_WEDGE" else b for b in back.cells]
+    assert [b.type for b in back.cells] == ["wedge"]
     back.cell_data = {}
     back.cell_sets = {"EALL": [np.arange(sum(len(b.data) for b in back.cells))]}
     back.point_sets = {"NALL": np.arange(len(back.points)), "A": mesh.node_set("surface1")}

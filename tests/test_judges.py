@@ -247,18 +247,19 @@ def test_vtk_volumes_missing_file(tmp_path):
         vtk_read_volumes(tmp_path / "none.vtu")
 
 
-def test_pentamesh_vtu_has_positive_volumes_in_vtk(tmp_path):
-    """pentamesh's own VTU, read by VTK: every wedge positive, total 8 mm^3.
+@pytest.mark.parametrize("fmt, cell_sizes", [("vtu", "vtk93_cell_sizes"), ("vtu-linear", "vtk_read_volumes")])
+def test_pentamesh_vtu_has_positive_volumes_in_vtk(tmp_path, fmt, cell_sizes):
+    """pentamesh's VTU, read by the VTK it is for: every wedge positive, total 8 mm^3.
 
-    meshio 5.3.5 reorders wedges to (0, 2, 1, 3, 5, 4) when writing VTK files
-    (after the vtkWedge documentation), which VTK 9.7's own volume filter and
-    cell validator read as inverted; the exporter has to undo that.
+    The default is for VTK 9.6 and older (every ParaView release through 6.1,
+    here VTK 9.3), ``vtu-linear`` for VTK 9.7 (in this process).
     """
+    import judges
     from mesher.export import write_mesh
 
     path = tmp_path / "block.vtu"
-    write_mesh(block_wedge_mesh(), path)
-    volumes = vtk_read_volumes(path)
+    write_mesh(block_wedge_mesh(), path, fmt=fmt)
+    volumes = getattr(judges, cell_sizes)(path)
     assert len(volumes) == 16
     assert (volumes > 0).all(), f"VTK sees {int((volumes <= 0).sum())} of 16 wedges inverted"
     assert volumes.sum() == pytest.approx(8.0)

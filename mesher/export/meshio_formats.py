@@ -8,11 +8,20 @@ VTU and the wedge convention
 ----------------------------
 VTK changed the node order of its linear wedge (``VTK_WEDGE``, type 13) in 9.7
 (VTK merge request 12988), and a ``.vtu`` file says nothing about which order
-it holds, so no type-13 file is positive in every VTK: in Gmsh order it is
-inside out in VTK 9.2 to 9.6 (every ParaView release through 6.1), in the old
-order (0 2 1 3 5 4) inside out from 9.7 on. A 6-node ``VTK_LAGRANGE_WEDGE``
-(type 73, the linear Lagrange wedge) in Gmsh order is read the same way by
-every VTK measured, so that is what ``vtu`` writes.
+it holds (VTK 9.7 reads old files in the new order: the file version changes
+nothing, measured with versions 0.1 to 3.0), so no type-13 file is positive in
+every VTK: in Gmsh order it is inside out in VTK 9.2 to 9.6 (every ParaView
+release through 6.1), in the old order (0 2 1 3 5 4) inside out from 9.7 on.
+A 6-node ``VTK_LAGRANGE_WEDGE`` (type 73) in Gmsh order has the right volume
+in every VTK measured, but VTK garbles its cell data when clipping or slicing
+it and VTK 9.3 (ParaView 5.12 and 5.13) crashed clipping a real mesh, so it
+cannot be the default of a file made to be cut open and coloured by quality.
+
+The default ``vtu`` is therefore what every ParaView release reads right
+side out, clips, slices and colours (and what meshio reads as Gmsh order):
+the old order. For VTK 9.7 and later (PyPI ``vtk`` 9.7, PyVista on it, the
+ParaView releases to come) write ``vtu-linear``; ``vtu-lagrange`` is right
+side out in every VTK for viewing and thresholding, not for clipping.
 
 Measured here with VTK 9.3.1 and 9.7.2 on pentamesh's 16-wedge block of
 8 mm^3, a warped copy of it, and a 7,110-wedge mesh of the NIOSH face and the
@@ -66,14 +75,14 @@ What type 73 costs (VTK defects, in 9.3.1 and 9.7.2 alike):
   are garbage, and VTK 9.3 crashed (segmentation fault) clipping the NIOSH
   mesh with its ten cell arrays. (``vtkHigherOrderWedge`` copies a cell's data
   into a one-tuple table, then asks its linear pieces for tuple ``cellId``.)
-  Colouring the whole mesh, thresholding and probing are right. To clip or
-  slice coloured by cell data, write ``vtu-legacy`` (VTK <= 9.6, ParaView up
-  to 6.1) or ``vtu-linear`` (VTK >= 9.7), whose pieces keep their values.
+  Colouring the whole mesh, thresholding and probing are right. ``vtu``
+  (VTK <= 9.6, ParaView up to 6.1) and ``vtu-linear`` (VTK >= 9.7) clip
+  and slice with their values.
 - ``vtkMeshQuality`` (ParaView's Mesh Quality) gives NaN for every type-73
   cell, and ``vtkCellValidator`` calls them "wrong number of points".
   pentamesh's own quality arrays are in the cell data (Fluent skewness, aspect
   ratio, squish, orthogonal quality; Verdict scaled Jacobian, edge ratio;
-  volume); for VTK's own metrics use ``vtu-legacy`` or ``vtu-linear`` as above.
+  volume); VTK's own metrics work on ``vtu`` and ``vtu-linear`` as above.
 - meshio 5.3 reads type 73 as a cell block named ``"VTK_LAGRANGE_WEDGE"`` in
   file order, which is Gmsh order (it permutes only type 13), but its Abaqus,
   Gmsh, XDMF, Exodus, MED and Nastran writers stop with
@@ -90,11 +99,13 @@ What type 73 costs (VTK defects, in 9.3.1 and 9.7.2 alike):
 
 The formats:
 
-- ``vtu`` (default for ``.vtu``): type 73, Gmsh order; positive and outward
-  in VTK 9.2 to 9.7 and through meshio.
+- ``vtu`` (default for ``.vtu``): type 13 in the old order, for VTK 9.6 and
+  older (every ParaView release through 6.1) and meshio, which reads it
+  back in Gmsh order; inside out in VTK 9.7.
 - ``vtu-linear``: type 13 in Gmsh order, for VTK 9.7 and later.
-- ``vtu-legacy``: type 13 in the old order (what meshio writes and reads),
-  for VTK 9.6 and older (ParaView up to 6.1).
+- ``vtu-lagrange``: type 73 in Gmsh order; right side out in VTK 9.2 to 9.7
+  and through meshio (as ``"VTK_LAGRANGE_WEDGE"``), but clipping and slicing
+  garble its cell data (above).
 
 Each file says which it is in its field data: the Int32 array
 ``pentamesh_wedge_convention`` holds the VTK cell type followed by
@@ -208,12 +219,13 @@ class VtuWedges:
 
 #: The wedge storage of each VTU format (see the module docstring).
 VTU_WEDGES = {
-    "vtu": VtuWedges(VTK_LAGRANGE_WEDGE, GMSH_WEDGE_ORDER,
-                     "VTK_LAGRANGE_WEDGE (73), Gmsh prism node order; positive in VTK 9.2 to 9.7"),
+    "vtu": VtuWedges(VTK_WEDGE, OLD_VTK_WEDGE_ORDER,
+                     "VTK_WEDGE (13), old VTK node order 0 2 1 3 5 4; positive in VTK 9.6 and older "
+                     "(ParaView up to 6.1) and through meshio"),
     "vtu-linear": VtuWedges(VTK_WEDGE, GMSH_WEDGE_ORDER,
                             "VTK_WEDGE (13), Gmsh prism node order; positive in VTK 9.7 and later only"),
-    "vtu-legacy": VtuWedges(VTK_WEDGE, OLD_VTK_WEDGE_ORDER,
-                            "VTK_WEDGE (13), old VTK node order 0 2 1 3 5 4; positive in VTK 9.6 and older only"),
+    "vtu-lagrange": VtuWedges(VTK_LAGRANGE_WEDGE, GMSH_WEDGE_ORDER,
+                              "VTK_LAGRANGE_WEDGE (73), Gmsh prism node order; positive in VTK 9.2 to 9.7"),
 }
 
 
@@ -249,7 +261,7 @@ def write_vtu_as(mesh: VolumeMesh, path: Path, fmt: str) -> None:
     ----------
     mesh : VolumeMesh
     path : Path
-    fmt : {"vtu", "vtu-linear", "vtu-legacy"}
+    fmt : {"vtu", "vtu-linear", "vtu-lagrange"}
     """
     wedges_as = VTU_WEDGES[fmt]
     wedges = np.asarray(mesh.wedges)[:, list(wedges_as.file_order)]
@@ -261,7 +273,7 @@ def write_vtu_as(mesh: VolumeMesh, path: Path, fmt: str) -> None:
 
 
 def write_vtu(mesh: VolumeMesh, path: Path) -> None:
-    """VTU of 6-node Lagrange wedges (type 73) in Gmsh order: right side out in every VTK measured."""
+    """VTU of linear wedges (type 13) in the old VTK order: VTK <= 9.6 (ParaView up to 6.1) and meshio."""
     write_vtu_as(mesh, path, "vtu")
 
 
@@ -270,16 +282,16 @@ def write_vtu_linear(mesh: VolumeMesh, path: Path) -> None:
     write_vtu_as(mesh, path, "vtu-linear")
 
 
-def write_vtu_legacy(mesh: VolumeMesh, path: Path) -> None:
-    """VTU of linear wedges (type 13) in the old VTK order, for VTK 9.6 and older."""
-    write_vtu_as(mesh, path, "vtu-legacy")
+def write_vtu_lagrange(mesh: VolumeMesh, path: Path) -> None:
+    """VTU of 6-node Lagrange wedges (type 73) in Gmsh order: right side out in every VTK, not for clipping."""
+    write_vtu_as(mesh, path, "vtu-lagrange")
 
 
 register_format("gmsh22", (".msh",), write_gmsh22, "Gmsh 2.2 ASCII with physical groups", default=False)
 register_format(
     "vtu", (".vtu",), write_vtu,
-    "VTK unstructured grid, 6-node Lagrange wedges (type 73), right side out in VTK 9.2 to 9.7, with zone, "
-    "layer and quality cell data (to clip or slice coloured by it, use vtu-legacy or vtu-linear)",
+    "VTK unstructured grid with zone, layer and quality cell data, linear wedges in the old VTK order: "
+    "for VTK <= 9.6, every ParaView up to 6.1, and meshio (inside out in VTK 9.7)",
 )
 register_format(
     "vtu-linear", (".vtu",), write_vtu_linear,
@@ -287,8 +299,8 @@ register_format(
     default=False,
 )
 register_format(
-    "vtu-legacy", (".vtu",), write_vtu_legacy,
-    "VTK unstructured grid, linear wedges (type 13) in the old VTK order: for VTK <= 9.6, ParaView <= 6.1 "
-    "(inside out in VTK 9.7)",
+    "vtu-lagrange", (".vtu",), write_vtu_lagrange,
+    "VTK unstructured grid, 6-node Lagrange wedges (type 73): right side out in VTK 9.2 to 9.7, "
+    "but VTK garbles cell data when clipping or slicing them",
     default=False,
 )
