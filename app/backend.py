@@ -111,7 +111,7 @@ class MesherBackend:
         """
         from mesher.virtual import VirtualSurfaceBuilder
 
-        s = document.settings
+        s = document.settings.tissue
         landmarks = self.landmark_set(face, document.landmarks)
         key = (id(face), s.method, s.offset)
         builder = self._builder
@@ -120,36 +120,26 @@ class MesherBackend:
             self._builder, self._builder_key = builder, key
         return builder.evaluate(landmarks.depths)
 
-    def mesh_settings(self, document: Document, surface_names=("surface1", "surface2")):
-        from mesher.levels import UniformCount, UniformSpacing
-        from mesher.pipeline import MeshSettings
-        from mesher.smooth import Smoothing
-
-        s = document.settings
-        tissue = document.mode == "landmarks"
-        layers = UniformSpacing(s.spacing_mm) if tissue and s.spacing_mm > 0 else UniformCount(s.layers)
+    def mesh_settings(self, document: Document):
+        """The mode's mesher settings (MeshSettings or TissueSettings) in the document's frame."""
         frame = "input" if document.frame.is_identity() else _mesher_frame(document.frame)
-        return MeshSettings(grid_mm=s.grid_mm, layers=layers, smoothing=Smoothing(iterations=s.smooth_iterations),
-                            min_thickness_mm=s.min_thickness_mm, frame=frame, surface_names=surface_names)
+        return document.settings.for_mode(document.mode).replace(frame=frame)
 
     def generate(self, document: Document, surfaces: dict, progress=None, cancel=None):
         """Mesh the document: two surfaces, or the face and its landmarks.
 
-        Returns a ``mesher.pipeline.MeshResult`` (``.mesh``, ``.report``).
+        Returns a ``mesher.pipeline.MeshResult`` or ``mesher.tissue.TissueResult`` (``.mesh``, ``.report``).
         """
         from mesher.pipeline import mesh_two_surfaces
 
-        s = document.settings
+        settings = self.mesh_settings(document)
         if document.mode == "landmarks":
-            face = surfaces["surface1"]
-            landmarks = self.landmark_set(face, document.landmarks)
-            settings = self.mesh_settings(document, ("bone", "skin"))
             from mesher.tissue import mesh_tissue
 
-            return _call(mesh_tissue, face, landmarks, settings, progress=progress, cancel=cancel,
-                         method=s.method, offset=s.offset)
-        return mesh_two_surfaces(surfaces["surface1"], surfaces["surface2"], self.mesh_settings(document),
-                                 progress=progress, cancel=cancel)
+            face = surfaces["surface1"]
+            landmarks = self.landmark_set(face, document.landmarks)
+            return _call(mesh_tissue, face, landmarks, settings, progress=progress, cancel=cancel)
+        return mesh_two_surfaces(surfaces["surface1"], surfaces["surface2"], settings, progress=progress, cancel=cancel)
 
     def quality(self, mesh) -> tuple[dict, dict | None]:
         """Per-cell metrics ``{name: (k,) float64}`` and
@@ -215,9 +205,8 @@ class MesherBackend:
         face = surfaces["surface1"]
         landmarks = self.landmark_set(face, document.landmarks)
         if document.mode == "landmarks":
-            settings = self.mesh_settings(document, ("bone", "skin"))
-            return tissue_session(face.source, landmarks, settings, method=s.method, offset=s.offset,
-                                  units=face.units, table=s.table)
+            return tissue_session(face.source, landmarks, self.mesh_settings(document), units=face.units,
+                                  table=s.table)
         second = surfaces["surface2"]
         session = two_surface_session(face.source, second.source, self.mesh_settings(document),
                                       units=(face.units, second.units))
@@ -239,7 +228,7 @@ class MesherBackend:
                   if getattr(surface, "source", None) and str(surface.source) not in used}
         return {
             "mode": document.mode,
-            "settings": dataclasses.asdict(document.settings),
+            "settings": document.settings.as_dict(),
             "frame_how": document.frame.how,
             "order": [lm.name for lm in document.landmarks],
             "unplaced": [dataclasses.asdict(lm) for lm in document.landmarks if not lm.placed],
@@ -279,7 +268,12 @@ class MesherBackend:
         """(Document, surfaces) of a ``mesher.session.Session``."""
         from mesher.errors import InputFileError
 
+        from mesher.errors import ParameterError
+
         app = app or {}
+        if session.mode not in SESSION_MODES.values():
+            raise ParameterError(f"a {session.mode} session is rebuilt with `pentamesh run`; the application opens "
+                                 f"{' and '.join(SESSION_MODES.values())} sessions")
         roles = ("surface1",) if session.mode == "tissue" else ("surface1", "surface2")
         surfaces = {role: self.read_surface(item["path"], item["units"]) for role, item in zip(roles, session.inputs)}
         for role, item in (app.get("surfaces") or {}).items():
@@ -297,25 +291,14 @@ class MesherBackend:
         return Document(mode=mode, landmarks=landmarks, settings=settings, frame=frame), surfaces
 
     def _settings_from_session(self, session, app: dict) -> Settings:
-        """The app's settings: the app block's, overridden by what the session says."""
-        known = {f.name for f in dataclasses.fields(Settings)}
-        base = Settings(**{k: v for k, v in (app.get("settings") or {}).items() if k in known})
-        s = session.settings
-        changes = {k: s[k] for k in ("grid_mm", "min_thickness_mm") if isinstance(s.get(k), (int, float))}
-        layers = s.get("layers") or {}
-        if layers.get("rule") == "UniformCount":
-            changes["layers"] = int(layers["n"])
-            if session.mode == "tissue":
-                changes["spacing_mm"] = 0.0
-        elif layers.get("rule") == "UniformSpacing":
-            changes["spacing_mm"] = float(layers["spacing_mm"])
-        if isinstance((s.get("smoothing") or {}).get("iterations"), int):
-            changes["smooth_iterations"] = s["smoothing"]["iterations"]
-        tissue = s.get("tissue") or {}
-        changes.update({k: tissue[k] for k in ("method", "offset") if k in tissue})
-        if session.table:
-            changes["table"] = session.table
-        return dataclasses.replace(base, **changes)
+        """The app's settings: the app block's, with the session's mode's settings as the session says."""
+        from mesher.session import session_settings
+
+        base = Settings.from_dict(app.get("settings"))
+        mode = {v: k for k, v in SESSION_MODES.items()}[session.mode]
+        mesh_settings = session_settings(session.mode, session.settings).replace(frame="input")
+        base = base.with_mode(mode, mesh_settings)
+        return dataclasses.replace(base, table=session.table) if session.table else base
 
     def _landmarks_from_session(self, session, app: dict, settings: Settings) -> tuple:
         """The placed landmarks of the session, the unplaced ones of the app
@@ -337,7 +320,7 @@ class MesherBackend:
 
     def _frame_from_session(self, value, surfaces: dict, how: str | None) -> Frame:
         from mesher.frame import frame_from_axis
-        from mesher.settings_io import frame_from_json
+        from mesher.settings import frame_from_json
 
         frame = frame_from_json(value)
         if isinstance(frame, str):

@@ -173,10 +173,27 @@ class Controller:
         self._edit(f"mode: {mode}", mode=mode)
 
     def set_setting(self, name: str, value) -> None:
-        settings = self.state.document.settings
-        if getattr(settings, name) == value:
+        """Change one field of the current mode's mesh settings (MeshSettings or TissueSettings)."""
+        doc = self.state.document
+        current = doc.settings.for_mode(doc.mode)
+        if getattr(current, name) == value:
             return
-        self._edit(f"{name} = {value}", settings=dataclasses.replace(settings, **{name: value}))
+        try:
+            changed = current.replace(**{name: value})
+        except MesherError as exc:
+            self._error("Setting refused", exc)
+            return
+        self._edit(f"{name} = {_label(value)}", settings=doc.settings.with_mode(doc.mode, changed))
+
+    def set_smoothing_iterations(self, iterations: int) -> None:
+        """Taubin iterations of the current mode's smoothing (0: off)."""
+        current = self.state.document.settings.for_mode(self.state.document.mode).smoothing
+        try:
+            smoothing = dataclasses.replace(current, iterations=int(iterations))
+        except MesherError as exc:
+            self._error("Setting refused", exc)
+            return
+        self.set_setting("smoothing", smoothing)
 
     def set_table(self, table: str) -> None:
         """Choose a depth table; landmarks whose depth came from a table take its depths."""
@@ -584,3 +601,12 @@ class Controller:
         self.autosave()
         self.view.sync(self.state)
         return True
+
+
+def _label(value) -> str:
+    """A settings value as the history shows it."""
+    if hasattr(value, "describe"):
+        return ", ".join(f"{k} {v}" for k, v in value.describe().items() if k != "rule" and v is not None)
+    if hasattr(value, "iterations"):
+        return f"{value.iterations} iterations"
+    return f"{value}"

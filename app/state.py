@@ -18,6 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
+from mesher.errors import MesherError
+from mesher.settings import MeshSettings, TissueSettings
+
 MODES = ("two_surfaces", "landmarks")
 MODE_LABELS = {"two_surfaces": "Two surfaces", "landmarks": "Surface + landmarks"}
 
@@ -61,39 +64,100 @@ class LandmarkEntry:
         return self.triangle >= 0
 
 
+#: The settings type of each mode (mesher's own, with its defaults).
+MODE_SETTINGS = {"two_surfaces": MeshSettings, "landmarks": TissueSettings}
+
+
 @dataclass(frozen=True)
-class Settings:
-    """Mesh settings the user can change (all undoable).
+class SettingField:
+    """A field of the panel's mesh settings, taken from the mesher settings types.
 
     Attributes
     ----------
-    grid_mm : float
-        Base grid size (mm).
-    layers : int
-        Number of layers (two-surface mode, or tissue when ``spacing_mm`` is 0).
-    spacing_mm : float
-        Layer spacing of the tissue mesh (mm); 0 means use ``layers``.
-    smooth_iterations : int
-    min_thickness_mm : float
-    method : {"smooth", "paper"}
-        Virtual-surface interpolation.
-    offset : {"normal", "z"}
-        Direction the depth is applied along.
+    name : str
+        The field of MeshSettings / TissueSettings.
+    label : str
+        The GUI label of its metadata (with the unit).
+    kind : {"number", "choice", "layers", "smoothing"}
+    choices : tuple of str
+    modes : tuple of str
+        The modes whose settings type has the field as a GUI field.
+    """
+
+    name: str
+    label: str
+    kind: str
+    choices: tuple = ()
+    modes: tuple = ()
+
+
+def setting_fields() -> tuple:
+    """The panel's settings fields: every field with a GUI label in the modes' settings types, in field order."""
+    found: dict = {}
+    for mode, kind in MODE_SETTINGS.items():
+        for f in dataclasses.fields(kind):
+            meta = f.metadata
+            if not meta.get("gui"):
+                continue
+            if f.name in found:
+                found[f.name] = dataclasses.replace(found[f.name], modes=found[f.name].modes + (mode,))
+                continue
+            label = meta["gui"] + (f" ({meta['unit']})" if meta.get("unit") else "")
+            widget = {"layers": "layers", "smoothing": "smoothing"}.get(f.name, "choice" if meta.get("choices") else "number")
+            found[f.name] = SettingField(f.name, label, widget, tuple(meta.get("choices") or ()), (mode,))
+    return tuple(found.values())
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What the user sets: the mesh settings of each mode (mesher's own types) and the app's choices.
+
+    The mesh settings are the very objects the command line builds
+    (:mod:`mesher.settings`), with the same defaults; their frame is not
+    used (the document's :class:`Frame` is).
+
+    Attributes
+    ----------
+    two_surfaces : MeshSettings
+        Problem 1.
+    tissue : TissueSettings
+        Problem 2 (surface + landmarks mode).
     table : str
         Depth table the defaults come from.
     template : str
         Landmark scheme.
     """
 
-    grid_mm: float = 3.0
-    layers: int = 5
-    spacing_mm: float = 1.0
-    smooth_iterations: int = 10
-    min_thickness_mm: float = 0.1
-    method: str = "smooth"
-    offset: str = "normal"
+    two_surfaces: MeshSettings = field(default_factory=MeshSettings)
+    tissue: TissueSettings = field(default_factory=TissueSettings)
     table: str = "ttable2023"
     template: str = "degreef2006"
+
+    def for_mode(self, mode: str):
+        """The mesh settings of a mode (``"two_surfaces"`` or ``"landmarks"``)."""
+        return self.tissue if mode == "landmarks" else self.two_surfaces
+
+    def with_mode(self, mode: str, mesh_settings) -> "Settings":
+        """These settings with a mode's mesh settings replaced."""
+        return dataclasses.replace(self, **{"tissue" if mode == "landmarks" else "two_surfaces": mesh_settings})
+
+    def as_dict(self) -> dict:
+        """JSON form (the session's app block, the window's test hook)."""
+        return {"two_surfaces": self.two_surfaces.as_dict(), "tissue": self.tissue.as_dict(),
+                "table": self.table, "template": self.template}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Settings":
+        """The inverse of :meth:`as_dict`; what is missing or malformed takes the defaults."""
+        data = data if isinstance(data, dict) else {}
+        out = {}
+        for key, kind in (("two_surfaces", MeshSettings), ("tissue", TissueSettings)):
+            try:
+                out[key] = kind.from_dict(data[key])
+            except (KeyError, MesherError):
+                pass
+        out.update({k: data[k] for k in ("table", "template") if isinstance(data.get(k), str)})
+        return cls(**out)
 
 
 @dataclass(frozen=True)
@@ -294,7 +358,7 @@ class AppState:
         doc = self.document
         return {
             "mode": doc.mode,
-            "settings": dataclasses.asdict(doc.settings),
+            "settings": doc.settings.as_dict(),
             "frame": dataclasses.asdict(doc.frame),
             "landmarks": [dataclasses.asdict(lm) for lm in doc.landmarks],
             "surfaces": {

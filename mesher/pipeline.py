@@ -8,132 +8,30 @@ progress and honours cancellation between stages.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
 
 from .columns import STATUS_NAMES, VALID, Columns, facing_sheets, select_columns
-from .errors import NoVolumeError, ParameterError
-from .footprint import Footprint, refinement_levels
+from .errors import NoVolumeError
+from .footprint import Footprint
 from .frame import Frame
 from .layout import ColumnLayout
-from .levels import Graded, UniformCount, UniformSpacing, column_levels
+from .levels import Graded, column_levels
 from .repair import RepairLimits
+from .settings import MeshSettings
 from .report import stack_report, surface_summary
 from .resources import BYTES_PER_WEDGE, check_memory
-from .smooth import Smoothing, taubin_smooth_levels
+from .smooth import taubin_smooth_levels
 from .stack_core import (StackCells, assemble, columns_over, dual_areas, extrude_cells, front_end, keep_pieces,
                          overlap_bounds, resolve_frame, triangle_slopes)
 from .stages import Cancelled, StageClock
 from .surface import Surface
-from .tolerances import MAX_SLOPE, MIN_THICKNESS_MM
 from .volume import VolumeMesh
 
 __all__ = ["Cancelled", "MeshResult", "MeshSettings", "dual_areas", "keep_pieces", "mesh_two_surfaces", "resolve_frame",
            "surface_summary", "triangle_slopes"]
-
-
-@dataclass(frozen=True)
-class MeshSettings:
-    """Everything that decides the mesh of problem 1.
-
-    Attributes
-    ----------
-    grid_mm : float
-        Base grid cell size of Segment K (mm).
-    refine_mm : float, optional
-        Cell size where surface 2 projects (``grid_mm / 2**k``); None: uniform.
-    layers : UniformCount, UniformSpacing or Graded
-        Node distribution along the columns.
-    smoothing : Smoothing
-        Taubin settings; ``Smoothing(iterations=0)`` turns it off.
-    min_thickness_mm : float
-        Columns with a thinner gap are left out and reported as thin (mm).
-    max_slope : float
-        Base triangles on which either surface is steeper than this
-        (|dz/dxy|, 4 is about 76 degrees) are left out and reported as steep.
-    frame : "input", "pca", Frame, or (3,) axis
-        The projection frame; +z is turned to point from surface 1 to surface 2.
-    surface_names : (str, str)
-        Names of the face sets on surface 1 and surface 2.
-    zone_name : str
-    min_component_cells : int
-        Connected pieces of Segment K with fewer base triangles are dropped.
-    bounds_xy : (2, 2) array_like, optional
-        Segment K as ``[[xmin, ymin], [xmax, ymax]]`` in the local frame;
-        default: where the two projections overlap.
-    wall_layer_cells : float, optional
-        The layers on the two surfaces are at most this many local cell sizes
-        tall (see :func:`mesher.levels.cap_wall_layers`); None keeps the
-        rule's distribution exactly (the paper's), which fails checkMesh on
-        steep, deep regions.
-    keep_pieces : {"largest", "all"}
-        Keep only the largest connected piece of the mesh (one region for the
-        solver) or every piece of at least ``min_component_cells``.
-    max_cell_skewness, max_aspect_ratio, max_squish : float, optional
-        Fluent's cell metrics (:mod:`mesher.quality`) beyond which a cell's
-        columns are left out, like the cells checkMesh would reject; None
-        (the default for problem 1) checks only OpenFOAM's criteria.
-    """
-
-    grid_mm: float = 1.0
-    refine_mm: float | None = None
-    layers: object = field(default_factory=lambda: UniformCount(5))
-    smoothing: Smoothing = field(default_factory=Smoothing)
-    min_thickness_mm: float = MIN_THICKNESS_MM
-    max_slope: float = MAX_SLOPE
-    frame: object = "input"
-    surface_names: tuple = ("surface1", "surface2")
-    zone_name: str = "volume"
-    min_component_cells: int = 8
-    bounds_xy: object = None
-    wall_layer_cells: float | None = 2.0
-    keep_pieces: str = "largest"
-    max_cell_skewness: float | None = None
-    max_aspect_ratio: float | None = None
-    max_squish: float | None = None
-
-    def __post_init__(self):
-        if not (np.isfinite(self.grid_mm) and self.grid_mm > 0):
-            raise ParameterError(f"grid size {self.grid_mm} mm; expected a positive number")
-        refinement_levels(self.grid_mm, self.refine_mm)
-        if not isinstance(self.layers, (UniformCount, UniformSpacing, Graded)):
-            raise ParameterError(f"layers {self.layers!r}; expected UniformCount, UniformSpacing or Graded")
-        if not (np.isfinite(self.min_thickness_mm) and self.min_thickness_mm > 0):
-            raise ParameterError(f"minimum thickness {self.min_thickness_mm} mm; expected a positive number")
-        if not (np.isfinite(self.max_slope) and self.max_slope > 0):
-            raise ParameterError(f"maximum slope {self.max_slope}; expected a positive number")
-        if self.wall_layer_cells is not None and not (np.isfinite(self.wall_layer_cells) and self.wall_layer_cells > 0):
-            raise ParameterError(f"wall layer limit {self.wall_layer_cells} cells; expected a positive number")
-        if self.bounds_xy is not None:
-            bounds = np.asarray(self.bounds_xy, dtype=float) if np.size(self.bounds_xy) == 4 else None
-            if bounds is None or not np.isfinite(bounds).all() or np.any(bounds.reshape(2, 2)[1] <= bounds.reshape(2, 2)[0]):
-                raise ParameterError(
-                    f"bounds_xy {self.bounds_xy!r}; expected [[xmin, ymin], [xmax, ymax]] with finite numbers and min < max"
-                )
-        for name in ("max_cell_skewness", "max_aspect_ratio", "max_squish"):
-            value = getattr(self, name)
-            if value is not None and not (np.isfinite(value) and value > 0):
-                raise ParameterError(f"{name} {value!r}; expected a positive number or None")
-        if self.keep_pieces not in ("largest", "all"):
-            raise ParameterError(f"keep_pieces {self.keep_pieces!r}; expected 'largest' or 'all'")
-        if len(self.surface_names) != 2 or len(set(self.surface_names)) != 2 or "lateral" in self.surface_names:
-            raise ParameterError(f"surface names {self.surface_names!r}; expected two different names other than 'lateral'")
-
-    def as_dict(self) -> dict:
-        """Every setting as JSON-ready values (see :mod:`mesher.settings_io`)."""
-        from .settings_io import frame_to_json, settings_to_dict
-
-        return {**settings_to_dict(self), "frame": frame_to_json(self.frame)}
-
-    @classmethod
-    def from_dict(cls, data: dict, where: str = "settings") -> "MeshSettings":
-        """The inverse of :meth:`as_dict`; raises ParameterError for bad values."""
-        from .settings_io import settings_from_dict
-
-        data = dict(data)
-        return settings_from_dict(data, data.pop("frame", "input"), where)
 
 
 @dataclass(frozen=True)

@@ -9,13 +9,18 @@ changed input file is an error that says which file and what changed.
 File layout (version 1)::
 
     {"format": "pentamesh-session", "version": 1, "pentamesh_version": "0.1.0",
-     "mode": "tissue" | "two-surfaces",
+     "mode": "tissue" | "two-surfaces" | "cfd",
      "inputs": [{"path": "face.stl", "sha256": "...", "units": "mm", "role": "face"}],
      "frame": "input" | "pca" | {"origin": [...], "rotation": [[...]]} | {"axis": [...]},
      "landmarks": [...] | null, "table": "ttable2023" | null,
-     "settings": {"grid_mm": ..., "layers": {"rule": "UniformSpacing", ...}, ...,
-                  "tissue": {"method": "smooth", "offset": "z"}},
+     "settings": {"grid_mm": ..., "layers": {"rule": "UniformSpacing", ...}, ...},
      "output": {"path": "mesh.inp", "format": null} | null}
+
+``settings`` is the dict form of the mode's settings type
+(:data:`mesher.settings.SETTINGS_TYPES`: MeshSettings, TissueSettings,
+CfdSettings) without its frame, which the session keeps beside it. Sessions
+written before TissueSettings held ``"tissue": {"method", "offset"}`` inside
+the settings; they are read as the same fields.
 
 Paths are stored relative to the session file's folder (so a folder moved as
 a whole still works) and held absolute in memory.
@@ -34,15 +39,38 @@ from . import __version__
 from .atomic import atomic_output
 from .errors import InputFileError, ParameterError
 from .landmarks import LandmarkSet
-from .settings_io import frame_to_json, settings_from_dict, settings_to_dict
+from .settings import SETTINGS_TYPES
 
 #: The session file version this module writes; it reads only this one.
 SESSION_VERSION = 1
 
-MODES = ("two-surfaces", "tissue")
+MODES = tuple(SETTINGS_TYPES)
 
-#: Input roles of each mode, in order.
-ROLES = {"two-surfaces": ("surface1", "surface2"), "tissue": ("face",)}
+#: Input roles of each mode, in order (a CFD session may add an exterior).
+ROLES = {"two-surfaces": ("surface1", "surface2"), "tissue": ("face",), "cfd": ("head", "respirator")}
+
+
+def session_settings(mode: str, data: dict, frame="input", where: str = "session"):
+    """The settings of a session: its mode's settings type from the stored dict and frame.
+
+    Raises
+    ------
+    ParameterError
+        Unknown keys or values the settings type refuses.
+    """
+    if not isinstance(data, dict):
+        raise ParameterError(f"{where}: settings are {type(data).__name__}; expected an object")
+    data = dict(data)
+    legacy = data.pop("tissue", None)  # sessions from before TissueSettings
+    if isinstance(legacy, dict) and mode == "tissue":
+        data = {**{k: v for k, v in legacy.items() if k in ("method", "offset")}, **data}
+    return SETTINGS_TYPES[mode].from_dict({**data, "frame": frame}, where)
+
+
+def settings_data(settings) -> tuple[dict, object]:
+    """The session form of settings: ``(dict without the frame, frame in JSON form)``."""
+    data = settings.as_dict()
+    return {k: v for k, v in data.items() if k != "frame"}, data["frame"]
 
 
 def file_sha256(path) -> str:
@@ -64,10 +92,9 @@ class Session:
     inputs : tuple of dict
         ``{"path": absolute str, "sha256": str, "units": str, "role": str}``.
     settings : dict
-        :func:`settings_to_dict` output, plus ``"tissue": {"method", "offset"}``
-        in tissue mode.
+        The settings' dict form without the frame (:func:`settings_data`).
     frame : str or dict
-        As :attr:`mesher.pipeline.MeshSettings.frame`, in JSON form.
+        As :attr:`mesher.settings.MeshSettings.frame`, in JSON form.
     landmarks : LandmarkSet or None
         Tissue mode only.
     table : str or None
@@ -95,7 +122,10 @@ class Session:
             raise ParameterError(f"session mode {self.mode!r}; expected one of {', '.join(MODES)}")
         object.__setattr__(self, "inputs", tuple(dict(item) for item in self.inputs))
         roles = tuple(item.get("role") for item in self.inputs)
-        if roles != ROLES[self.mode]:
+        expected = ROLES[self.mode]
+        if self.mode == "cfd" and roles == expected + ("exterior",):
+            expected = roles
+        if roles != expected:
             raise ParameterError(f"session inputs have roles {roles}; a {self.mode} session needs {ROLES[self.mode]}")
         if self.mode == "tissue" and (self.landmarks is None or len(self.landmarks) == 0):
             raise ParameterError("a tissue session needs landmarks")
@@ -231,7 +261,9 @@ def load_session(path, check_inputs: bool = True) -> Session:
     landmarks = None
     try:
         # Refuse bad settings when the session is opened, not when it is run.
-        settings_from_dict(data["settings"], data["frame"], where)
+        if data["mode"] not in MODES:
+            raise ParameterError(f"session mode {data['mode']!r}; expected one of {', '.join(MODES)}")
+        session_settings(data["mode"], data["settings"], data["frame"], where)
         if data["landmarks"] is not None:
             face = _read_input(inputs[0]) if (check_inputs and data["mode"] == "tissue" and inputs) else None
             landmarks = LandmarkSet.from_list(data["landmarks"], face, where)
@@ -276,43 +308,56 @@ def run_session(session: Session, progress=None, cancel=None):
 
     Returns
     -------
-    TissueResult or MeshResult
-        Both have ``.mesh`` and ``.report``.
+    MeshResult, TissueResult or StackResult
+        Each has ``.mesh`` and ``.report``.
     """
     for item in session.inputs:
         check_input(item)
     surfaces = [_read_input(item) for item in session.inputs]
-    settings = settings_from_dict(session.settings, session.frame)
+    settings = session_settings(session.mode, session.settings, session.frame)
     if session.mode == "two-surfaces":
         from .pipeline import mesh_two_surfaces
 
         return mesh_two_surfaces(surfaces[0], surfaces[1], settings, progress=progress, cancel=cancel)
+    if session.mode == "cfd":
+        from .stack import mesh_cfd
+
+        exterior = surfaces[2] if len(surfaces) > 2 else None
+        return mesh_cfd(surfaces[0], surfaces[1], settings, exterior=exterior, progress=progress, cancel=cancel)
     from .tissue import mesh_tissue
 
     face = surfaces[0]
     landmarks = LandmarkSet.from_list(session.landmarks.as_list(), face, "session")
-    tissue = session.settings.get("tissue", {})
-    return mesh_tissue(face, landmarks, settings, method=tissue.get("method", "smooth"),
-                       offset=tissue.get("offset", "z"), progress=progress, cancel=cancel)
+    return mesh_tissue(face, landmarks, settings, progress=progress, cancel=cancel)
 
 
-def tissue_session(face_path, landmarks: LandmarkSet, settings, method: str = "smooth", offset: str = "z",
-                   units: str = "mm", table: str | None = None, output=None, output_format=None) -> Session:
-    """A tissue-mode session for a face file, landmarks on it and MeshSettings."""
-    data = settings_to_dict(settings)
-    data["tissue"] = {"method": method, "offset": offset}
-    return Session(
-        mode="tissue", inputs=(make_input(face_path, "face", units),), settings=data,
-        frame=frame_to_json(settings.frame), landmarks=landmarks, table=table,
-        output=None if output is None else {"path": str(Path(output).resolve()), "format": output_format},
-    )
+def _output(output, output_format):
+    return None if output is None else {"path": str(Path(output).resolve()), "format": output_format}
+
+
+def tissue_session(face_path, landmarks: LandmarkSet, settings, units: str = "mm", table: str | None = None,
+                   output=None, output_format=None) -> Session:
+    """A tissue-mode session for a face file, landmarks on it and TissueSettings."""
+    data, frame = settings_data(settings)
+    return Session(mode="tissue", inputs=(make_input(face_path, "face", units),), settings=data, frame=frame,
+                   landmarks=landmarks, table=table, output=_output(output, output_format))
 
 
 def two_surface_session(path1, path2, settings, units=("mm", "mm"), output=None, output_format=None) -> Session:
     """A two-surfaces session for two surface files and MeshSettings."""
+    data, frame = settings_data(settings)
     return Session(
         mode="two-surfaces",
         inputs=(make_input(path1, "surface1", units[0]), make_input(path2, "surface2", units[1])),
-        settings=settings_to_dict(settings), frame=frame_to_json(settings.frame),
-        output=None if output is None else {"path": str(Path(output).resolve()), "format": output_format},
+        settings=data, frame=frame, output=_output(output, output_format),
     )
+
+
+def cfd_session(head_path, respirator_path, settings, units: str = "mm", exterior_path=None, output=None,
+                output_format=None) -> Session:
+    """A CFD session for a head, a respirator (and an exterior surface) and CfdSettings."""
+    inputs = [make_input(head_path, "head", units), make_input(respirator_path, "respirator", units)]
+    if exterior_path is not None:
+        inputs.append(make_input(exterior_path, "exterior", units))
+    data, frame = settings_data(settings)
+    return Session(mode="cfd", inputs=tuple(inputs), settings=data, frame=frame, output=_output(output, output_format))

@@ -61,7 +61,7 @@ seen along z, a steep head, or the OpenFOAM repair).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -69,24 +69,24 @@ import numpy as np
 from .edges import edge_incidence, edge_slots, split_keys
 from .errors import InternalError, NoVolumeError, ParameterError
 from .extrude import EDGE_TO_FACE
-from .footprint import Footprint, refinement_levels, triangle_components
+from .footprint import Footprint, triangle_components
 from .frame import Frame
 from .layout import ColumnLayout
-from .levels import Graded, UniformCount, UniformSpacing, column_levels
+from .levels import UniformCount, column_levels
 from .project import RayHits, cast_z_rays
-from .repair import RepairLimits
 from .report import stack_report
+from .settings import CfdSettings, paper_settings
 from .resources import CFD_BYTES_PER_WEDGE, check_memory
 from .respirator import Walls, offset_walls, shell_walls
 from .slope_limit import lower_to_slope
-from .smooth import Smoothing, taubin_smooth_levels
+from .smooth import taubin_smooth_levels
 from .stack_core import StackCells, assemble, columns_over, dual_areas, extrude_cells, front_end, triangle_slopes
 from .stages import StageClock
 from .surface import Surface
-from .tolerances import (CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH, MAX_SLOPE, MAX_WALL_SLOPE,
-                         MIN_AIR_GAP_MM, MIN_LAYER_MM, MIN_WALL_MM, WALL_SLOPE_MAX_LOWER_CELLS,
-                         WALL_SLOPE_MAX_LOWER_MM)
+from .tolerances import WALL_SLOPE_MAX_LOWER_CELLS, WALL_SLOPE_MAX_LOWER_MM
 from .volume import VolumeMesh
+
+__all__ = ["CfdSettings", "StackResult", "fit_intervals", "head_heights", "mesh_cfd", "paper_settings", "screened_fill"]
 
 #: Layer heights follow interface slopes up to this (|dz/dxy|, about 84 degrees;
 #: steeper cells fail the skewness limit whatever their height).
@@ -94,160 +94,6 @@ MAX_ACROSS_SLOPE = 10.0
 
 #: Zone indices of :attr:`CfdSettings.zone_names`.
 DEADSPACE, MEDIUM, OUTSIDE = 0, 1, 2
-
-
-@dataclass(frozen=True)
-class CfdSettings:
-    """Everything that decides the three-zone CFD mesh.
-
-    Attributes
-    ----------
-    grid_mm, refine_mm : float
-        Segment K's base cell and the cell where the respirator projects
-        (``grid_mm / 2**k``; None: uniform).
-    bounds_xy : (2, 2) array_like, optional
-        Segment K as ``[[xmin, ymin], [xmax, ymax]]`` (local frame).
-    size_xy : (2,) float, optional
-        Segment K's size, centred on the respirator's footprint (the paper:
-        232 x 251 mm). Used when ``bounds_xy`` is None.
-    margin_mm : float
-        Without bounds or size: the respirator's footprint grown by this.
-    exterior_distance_mm : float
-        Exterior plane this far above the highest point of head and
-        respirator over Segment K.
-    domain_depth_mm : float, optional
-        Columns whose head lies deeper than this below the exterior are left
-        out: the paper trims its headform to a domain 160 mm deep along z.
-    gap_layers, wall_layers : int
-        Layers of each air slot below a wall (zone I) and of each wall slot
-        (zone II).
-    outside_layers : UniformCount, UniformSpacing or Graded
-        The top slot (zone III); its count is fixed by the rule.
-    max_walls : int
-        Wall slots (2 for a mask with a sealing lip under its cup).
-    respirator_thickness_mm : float
-        Wall thickness when the respirator is an open surface.
-    min_gap_mm, min_wall_mm : float
-        Thinner air gaps join walls or make contact; thinner walls are widened.
-    blend_mm : float
-        Distance over which virtual interfaces go from the respirator's
-        heights to the far field, where all layers of a column are equal, and
-        over which zone III's boundary layers blend into uniform layers.
-    min_layer_mm : float
-        No layer of a virtual slot is thinner than this.
-    max_wall_slope : float, optional
-        The respirator's interfaces are lowered where they are steeper
-        (|dz/dxy| along a base edge, 5 is about 79 degrees) so that no
-        base edge is: a cup side standing nearly vertical along z otherwise
-        gives sliver cells that every check rejects, and on fine grids their
-        ring cuts the deadspace off (see :mod:`mesher.slope_limit`). None:
-        the walls as found.
-    smoothing : Smoothing
-    max_slope : float
-        Base triangles on which the head is steeper (|dz/dxy|) are left out.
-    min_component_cells : int
-    keep_pieces : {"largest", "all"}
-    repair : bool
-        Leave out the columns whose cells checkMesh would reject, or that
-        fail one of the Fluent limits below.
-    max_skewness, max_aspect_ratio, max_squish : float, optional
-        Fluent limits the repair holds every cell to (None: not checked).
-    zone_names : (str, str, str)
-        Deadspace, medium, outside.
-    frame : "input", "pca", Frame or (3,) axis
-        The projection frame, turned so +z points from the head to the respirator.
-    """
-
-    grid_mm: float = 4.0
-    refine_mm: float | None = 2.0
-    bounds_xy: object = None
-    size_xy: object = None
-    margin_mm: float = 30.0
-    exterior_distance_mm: float = 40.0
-    domain_depth_mm: float | None = None
-    gap_layers: int = 5
-    wall_layers: int = 1
-    outside_layers: object = field(default_factory=lambda: Graded(0.5, 1.0, 26, "bottom", 6))
-    max_walls: int = 2
-    respirator_thickness_mm: float = 3.0
-    min_gap_mm: float = MIN_AIR_GAP_MM
-    min_wall_mm: float = MIN_WALL_MM
-    blend_mm: float = 20.0
-    min_layer_mm: float = MIN_LAYER_MM
-    max_wall_slope: float | None = MAX_WALL_SLOPE
-    smoothing: Smoothing = field(default_factory=lambda: Smoothing(0, vertical=False))
-    max_slope: float = MAX_SLOPE
-    min_component_cells: int = 8
-    keep_pieces: str = "largest"
-    repair: bool = True
-    max_skewness: float | None = CFD_MAX_SKEWNESS
-    max_aspect_ratio: float | None = CFD_MAX_ASPECT_RATIO
-    max_squish: float | None = CFD_MAX_SQUISH
-    zone_names: tuple = ("deadspace", "medium", "outside")
-    frame: object = "input"
-
-    def __post_init__(self):
-        refinement_levels(self.grid_mm, self.refine_mm)
-        for name in ("margin_mm", "respirator_thickness_mm", "min_gap_mm", "min_wall_mm", "blend_mm", "min_layer_mm", "max_slope"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ParameterError(f"{name.replace('_', ' ')} {value}; expected a positive number")
-        for name in ("exterior_distance_mm", "domain_depth_mm"):
-            value = getattr(self, name)
-            if (value is not None or name == "exterior_distance_mm") and not (np.isfinite(value) and value > 0):
-                raise ParameterError(f"{name.replace('_', ' ')} {value}; expected a positive number")
-        for name in ("gap_layers", "wall_layers"):
-            UniformCount(getattr(self, name))
-        if not isinstance(self.outside_layers, (UniformCount, UniformSpacing, Graded)):
-            raise ParameterError(f"outside layers {self.outside_layers!r}; expected UniformCount, UniformSpacing or Graded")
-        if self.keep_pieces not in ("largest", "all"):
-            raise ParameterError(f"keep_pieces {self.keep_pieces!r}; expected 'largest' or 'all'")
-        for name in ("max_skewness", "max_aspect_ratio", "max_squish", "max_wall_slope"):
-            value = getattr(self, name)
-            if value is not None and not (np.isfinite(value) and value > 0):
-                raise ParameterError(f"{name.replace('_', ' ')} {value}; expected a positive number or None")
-        if len(self.zone_names) != 3 or len(set(self.zone_names)) != 3:
-            raise ParameterError(f"zone names {self.zone_names!r}; expected three different names")
-        if self.size_xy is not None:
-            size = np.asarray(self.size_xy, dtype=float).ravel()
-            if size.shape != (2,) or not np.all(np.isfinite(size) & (size > 0)):
-                raise ParameterError(f"Segment K size {self.size_xy!r}; expected two positive numbers (mm)")
-
-    def repair_limits(self) -> RepairLimits:
-        """What the repair rejects (see :mod:`mesher.repair`)."""
-        return RepairLimits(skewness=self.max_skewness, aspect_ratio=self.max_aspect_ratio, squish=self.max_squish)
-
-    def as_dict(self) -> dict:
-        s = self.smoothing
-        out = {k: getattr(self, k) for k in (
-            "grid_mm", "refine_mm", "margin_mm", "exterior_distance_mm", "domain_depth_mm", "gap_layers",
-            "wall_layers", "max_walls", "respirator_thickness_mm", "min_gap_mm", "min_wall_mm",
-            "blend_mm", "min_layer_mm", "max_wall_slope", "max_slope", "min_component_cells", "keep_pieces",
-            "repair", "max_skewness", "max_aspect_ratio", "max_squish")}
-        out["bounds_xy"] = None if self.bounds_xy is None else np.asarray(self.bounds_xy, float).tolist()
-        out["size_xy"] = None if self.size_xy is None else np.asarray(self.size_xy, float).tolist()
-        out["outside_layers"] = self.outside_layers.describe()
-        out["smoothing"] = {"iterations": s.iterations, "lambda": s.lam, "mu": s.mu, "vertical": s.vertical}
-        out["zone_names"] = list(self.zone_names)
-        from .settings_io import frame_to_json
-
-        out["frame"] = frame_to_json(self.frame)
-        return out
-
-
-def paper_settings(**overrides) -> CfdSettings:
-    """The paper's configuration (section 3), with the footprint sizes that nest.
-
-    Segment K 232 x 251 mm centred on the respirator, 2 mm cells where the
-    respirator projects and 4 mm elsewhere (the paper's 5 mm is not a
-    power-of-two multiple of 2 mm, which the conforming quadtree needs), zone I
-    5 layers per air slot, zone II 1 layer, zone III 6 x 0.5 mm then 20 layers,
-    and a domain 160 mm deep along z.
-    """
-    base = dict(grid_mm=4.0, refine_mm=2.0, size_xy=(232.0, 251.0), gap_layers=5, wall_layers=1,
-                outside_layers=Graded(0.5, 1.0, 26, "bottom", 6), domain_depth_mm=160.0)
-    base.update(overrides)
-    return CfdSettings(**base)
 
 
 @dataclass(frozen=True)

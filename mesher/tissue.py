@@ -16,20 +16,20 @@ from typing import Callable
 
 from .errors import ParameterError
 from .landmarks import LandmarkSet
+from .settings import TISSUE_SURFACE_NAMES, MeshSettings, TissueSettings
 from .surface import Surface
-from .virtual import METHODS, OFFSETS, VirtualSurface, virtual_surface
+from .virtual import VirtualSurface, virtual_surface
 
-#: Face set names of a tissue mesh.
-TISSUE_SURFACE_NAMES = ("bone", "skin")
+__all__ = ["TISSUE_GRID_MM", "TISSUE_SURFACE_NAMES", "TissueResult", "mesh_tissue", "tissue_settings"]
 
 #: Default base grid of a tissue mesh (mm): about the paper's face model
 #: density on the NIOSH face crop with 1 mm layers.
-TISSUE_GRID_MM = 5.0
+TISSUE_GRID_MM = TissueSettings().grid_mm
 
 
 def tissue_settings(spacing_mm: float | None = 1.0, layers: int | None = None, grid_mm: float = TISSUE_GRID_MM,
-                    **other):
-    """MeshSettings for a tissue layer: uniform 1 mm spacing (the paper) or ``layers`` layers.
+                    **other) -> TissueSettings:
+    """TissueSettings with uniform spacing (the paper's 1 mm) or ``layers`` layers.
 
     Parameters
     ----------
@@ -40,26 +40,17 @@ def tissue_settings(spacing_mm: float | None = 1.0, layers: int | None = None, g
     grid_mm : float
         Base grid size (mm).
     **other
-        Any other :class:`~mesher.pipeline.MeshSettings` field.
-
-    Cells beyond Fluent skewness 0.94, aspect ratio 300 or squish 0.95 (better
-    than the paper's face model allowed) are left out by default: a finite
-    element model is only as good as its worst elements, and the worst ones sit
-    on cliffs at the edge of a cropped face.
+        Any other :class:`~mesher.settings.TissueSettings` field.
     """
     from .levels import UniformCount, UniformSpacing
-    from .pipeline import MeshSettings
-    from .tolerances import CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH
 
-    other = {"max_cell_skewness": CFD_MAX_SKEWNESS, "max_aspect_ratio": CFD_MAX_ASPECT_RATIO,
-             "max_squish": CFD_MAX_SQUISH, **other}
     if layers is not None:
         rule = UniformCount(layers)
     elif spacing_mm is not None:
         rule = UniformSpacing(spacing_mm)
     else:
         raise ParameterError("give a layer spacing (mm) or a layer count")
-    return MeshSettings(grid_mm=grid_mm, layers=rule, surface_names=TISSUE_SURFACE_NAMES, **other)
+    return TissueSettings(grid_mm=grid_mm, layers=rule, **other)
 
 
 @dataclass(frozen=True)
@@ -75,7 +66,7 @@ class TissueResult:
     report : MeshReport
         The mesh's report (problem ``"tissue"``) with the sections ``virtual``
         (thickness report), ``method``, ``offset`` and ``landmarks``; seconds
-        include the virtual surface's and the total.
+        include the virtual surface's.
     mesh_result : MeshResult
         The pipeline's full result (frame, footprint, columns).
     """
@@ -86,8 +77,9 @@ class TissueResult:
     mesh_result: object
 
 
-def mesh_tissue(face: Surface, landmarks: LandmarkSet, settings=None, method: str = "smooth",
-                offset: str = "z", progress: Callable[[float, str], None] | None = None,
+def mesh_tissue(face: Surface, landmarks: LandmarkSet, settings: TissueSettings | None = None,
+                method: str | None = None, offset: str | None = None,
+                progress: Callable[[float, str], None] | None = None,
                 cancel: Callable[[], bool] | None = None) -> TissueResult:
     """Mesh the soft-tissue layer between a face and its virtual bone surface.
 
@@ -97,11 +89,12 @@ def mesh_tissue(face: Surface, landmarks: LandmarkSet, settings=None, method: st
         Skin (mm), +z anterior.
     landmarks : LandmarkSet
         At least three landmarks on ``face`` with depths (mm).
-    settings : MeshSettings, optional
-        Default :func:`tissue_settings` (1 mm layer spacing). The surface
-        names are always set to ``("bone", "skin")``.
-    method : {"paper", "smooth"}
-    offset : {"z", "normal"}
+    settings : TissueSettings, optional
+        Default :class:`~mesher.settings.TissueSettings` (1 mm layer spacing).
+        A plain MeshSettings is taken as the TissueSettings with its fields
+        (the surface names are always ``("bone", "skin")``).
+    method, offset : str, optional
+        Override ``settings.method`` and ``settings.offset``.
     progress, cancel : callable, optional
         As for :func:`mesher.pipeline.mesh_two_surfaces`.
 
@@ -111,11 +104,16 @@ def mesh_tissue(face: Surface, landmarks: LandmarkSet, settings=None, method: st
     """
     from .pipeline import Cancelled, mesh_two_surfaces
 
-    if method not in METHODS or offset not in OFFSETS:
-        raise ParameterError(f"method {method!r}, offset {offset!r}; expected one of {METHODS} and {OFFSETS}")
-    settings = tissue_settings() if settings is None else settings
-    if tuple(settings.surface_names) != TISSUE_SURFACE_NAMES:
-        settings = dataclasses.replace(settings, surface_names=TISSUE_SURFACE_NAMES)
+    settings = TissueSettings() if settings is None else settings
+    if not isinstance(settings, TissueSettings):
+        if not isinstance(settings, MeshSettings):
+            raise ParameterError(f"settings {type(settings).__name__}; expected TissueSettings")
+        fields = {f.name: getattr(settings, f.name) for f in dataclasses.fields(MeshSettings)}
+        settings = TissueSettings(**{**fields, "surface_names": TISSUE_SURFACE_NAMES})
+    changes = {k: v for k, v in (("method", method), ("offset", offset)) if v is not None}
+    if changes:
+        settings = settings.replace(**changes)
+    method, offset = settings.method, settings.offset
     start = time.perf_counter()
     virtual = virtual_surface(face, landmarks, method=method, offset=offset)
     seconds_virtual = time.perf_counter() - start
@@ -129,7 +127,7 @@ def mesh_tissue(face: Surface, landmarks: LandmarkSet, settings=None, method: st
             progress(0.1 + 0.9 * fraction, stage)
 
     result = mesh_two_surfaces(virtual.surface, face, settings, progress=scaled, cancel=cancel)
-    seconds = {"virtual": seconds_virtual, **result.report.seconds, "total": time.perf_counter() - start}
+    seconds = {"virtual": seconds_virtual, **result.report.seconds}
     report = dataclasses.replace(
         result.report, problem="tissue", seconds=seconds,
         warnings=tuple(virtual.warnings) + tuple(result.report.warnings),

@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from mesher.errors import ParameterError
+from mesher.levels import UniformCount, UniformSpacing
 from mesher.session import load_session, run_session
+from mesher.settings import TissueSettings
 
 from app.backend import MesherBackend
 from app.controller import Controller, NullView
@@ -124,7 +126,7 @@ def test_bad_depth_is_refused_and_work_kept(ctl):
 def test_mode_settings_table_and_frame_undo(ctl):
     s = ctl.state
     ctl.set_mode("two_surfaces")
-    ctl.set_setting("layers", 7)
+    ctl.set_setting("layers", UniformCount(7))
     ctl.set_table("rhine1983")
     assert s.document.settings.table == "rhine1983"
     assert any(lm.source == "rhine1983" for lm in s.landmarks)
@@ -138,14 +140,15 @@ def test_mode_settings_table_and_frame_undo(ctl):
     np.testing.assert_allclose(s.document.frame.origin, [0, 0, 10])
     ctl.reset_frame()
     labels = [label for label, _ in s.history]
-    assert labels == ["open", "mode: two_surfaces", "layers = 7", "table: rhine1983", "frame: PCA",
+    assert labels == ["open", "mode: two_surfaces", "layers = layers 7", "table: rhine1983", "frame: PCA",
                       "frame: nose tip + view", "frame: identity"]
     for _ in range(6):
         ctl.undo()
     assert s.document == s.history[0][1] and s.document.mode == "landmarks"
     for _ in range(6):
         ctl.redo()
-    assert s.document.frame.how == "identity" and s.document.settings.layers == 7
+    assert s.document.frame.how == "identity" and s.document.settings.two_surfaces.layers == UniformCount(7)
+    assert s.document.settings.tissue.layers == TissueSettings().layers  # the other mode's settings are its own
 
 
 def new_controller(tmp_path, name="autosave.json"):
@@ -190,9 +193,9 @@ def test_session_save_open_round_trip(ctl, tmp_path, mode):
     place_three(ctl)
     ctl.select(4)
     ctl.set_depth(3.25)  # an unplaced landmark's depth, kept in the app block
-    ctl.set_setting("grid_mm", 4.0)
     ctl.frame_by_pca()
     ctl.set_mode(mode)
+    ctl.set_setting("grid_mm", 4.0)
     path = tmp_path / "work" / "job.json"
     path.parent.mkdir()
     assert ctl.save_session(path), ctl.view.errors
@@ -260,7 +263,7 @@ def test_session_written_by_mesher_opens_with_the_template(tmp_path):
     assert ctl.open_session(tmp_path / "cli.json"), ctl.view.errors
     s = ctl.state
     assert s.document.mode == "landmarks" and set(s.surfaces) == {"surface1"}
-    assert s.document.settings.spacing_mm == 1.5 and s.document.settings.grid_mm == 2.5
+    assert s.document.settings.tissue.layers == UniformSpacing(1.5) and s.document.settings.tissue.grid_mm == 2.5
     placed = {lm.name: lm for lm in s.placed_landmarks()}
     assert set(placed) == {"Glabella", "Nasion", "Extra"} and placed["Nasion"].depth_mm == 6.0
     assert len(s.landmarks) > 3 and s.landmarks[-1].name == "Extra"  # template first, then the file's own

@@ -457,7 +457,7 @@ def test_gui_autosave_bug_is_a_status_line_not_a_crash(two_plane_controller, tmp
 
     ctl.backend.save_session = broken
     ctl.set_setting("grid_mm", 5.0)
-    assert ctl.state.document.settings.grid_mm == 5.0
+    assert ctl.state.document.settings.for_mode(ctl.state.document.mode).grid_mm == 5.0
     assert ctl.state.status.startswith("autosave failed: internal error (a bug; please report it): ")
 
 

@@ -14,7 +14,7 @@ from mesher.errors import InputFileError
 from mesher.landmarks import snap_landmarks
 from mesher.levels import Graded
 from mesher.session import load_session, run_session, save_session, tissue_session, two_surface_session
-from mesher.settings_io import settings_from_dict, settings_to_dict
+from mesher.settings import TissueSettings
 from mesher.surface import read_surface
 from mesher.tissue import mesh_tissue, tissue_settings
 from test_landmarks import MEDIAPIPE, mediapipe_points_mm
@@ -30,7 +30,7 @@ def case(tmp_path):
     landmarks = snap_landmarks(face, names, mediapipe_points_mm(MEDIAPIPE.values()),
                                [7.0, 6.0, 4.5, 8.0, 11.0, 11.5, 9.0, 9.5], max_distance_mm=1e-9)
     settings = tissue_settings(grid_mm=4.0)
-    session = tissue_session(face_path, landmarks, settings, method="smooth", offset="normal", units="cm",
+    session = tissue_session(face_path, landmarks, settings.replace(method="smooth", offset="normal"), units="cm",
                              table="ttable2023", output=tmp_path / "out.vtu")
     return face, landmarks, settings, session, tmp_path
 
@@ -66,7 +66,7 @@ def test_session_folder_can_move_as_a_whole(case, tmp_path_factory):
 def test_settings_round_trip_every_field():
     settings = tissue_settings(grid_mm=2.5, refine_mm=1.25, min_thickness_mm=0.3, keep_pieces="all")
     settings = settings.__class__(**{**settings.__dict__, "layers": Graded(0.2, 1.3, 6)})
-    again = settings_from_dict(json.loads(json.dumps(settings_to_dict(settings))), "input")
+    again = TissueSettings.from_dict(json.loads(json.dumps(settings.as_dict())))
     assert again == settings
 
 

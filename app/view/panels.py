@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import open3d.visualization.gui as gui
 
-from ..state import MODE_LABELS, MODES
+from mesher.levels import UniformCount, UniformSpacing
+
+from ..state import MODE_LABELS, MODES, setting_fields
 from .legend import Legend
 
 TABLES = ("ttable2023", "rhine1983")
@@ -24,6 +26,50 @@ def _row(*widgets, spacing=4):
     for w in widgets:
         row.add_child(w)
     return row
+
+
+#: Items of the layer-rule box: the rule and the number its field edits.
+LAYER_RULES = ("layers", "spacing (mm)")
+
+
+def _setting_row(item, c):
+    """A row for one settings field; every change goes to ``c.set_setting``.
+
+    Returns
+    -------
+    row : gui.Horiz
+    widgets : tuple
+        The editing widgets (a NumberEdit, a Combobox, or for layers the rule
+        box and its number).
+    """
+    if item.kind == "choice":
+        box = gui.Combobox()
+        for choice in item.choices:
+            box.add_item(choice)
+        box.set_on_selection_changed(lambda text, i, name=item.name: c.set_setting(name, text))
+        return _row(gui.Label(item.label), box), (box,)
+    if item.kind == "layers":
+        rule = gui.Combobox()
+        for text in LAYER_RULES:
+            rule.add_item(text)
+        value = gui.NumberEdit(gui.NumberEdit.DOUBLE)
+        value.set_limits(0.05, 200.0)
+
+        def layer_rule(index, number):
+            return UniformCount(max(1, int(round(number)))) if index == 0 else UniformSpacing(float(number))
+
+        rule.set_on_selection_changed(lambda text, i: c.set_setting("layers", UniformCount(5) if i == 0 else UniformSpacing(1.0)))
+        value.set_on_value_changed(lambda v: c.set_setting("layers", layer_rule(rule.selected_index, v)))
+        return _row(rule, value), (rule, value)
+    number = gui.NumberEdit(gui.NumberEdit.INT if item.kind == "smoothing" else gui.NumberEdit.DOUBLE)
+    if item.kind == "smoothing":
+        number.set_limits(0, 1000)
+        number.set_on_value_changed(lambda v: c.set_smoothing_iterations(int(v)))
+    else:
+        number.set_limits(0.01, 100.0)
+        number.set_on_value_changed(lambda v, name=item.name: c.set_setting(name, float(v)))
+    label = "smoothing (iterations)" if item.kind == "smoothing" else item.label
+    return _row(gui.Label(label), number), (number,)
 
 
 class Panel:
@@ -129,16 +175,15 @@ class Panel:
 
         # --- mesh ------------------------------------------------------------------
         box = gui.CollapsableVert("Mesh", 0.2 * em, gui.Margins(m, 0, 0, 0))
-        self.grid = gui.NumberEdit(gui.NumberEdit.DOUBLE)
-        self.grid.set_limits(0.2, 20.0)
-        self.grid.set_on_value_changed(lambda v: c.set_setting("grid_mm", float(v)))
-        self.layers = gui.NumberEdit(gui.NumberEdit.INT)
-        self.layers.set_limits(1, 100)
-        self.layers.set_on_value_changed(lambda v: c.set_setting("layers", int(v)))
-        box.add_child(_row(gui.Label("grid (mm)"), self.grid, gui.Label("layers"), self.layers))
+        # Generate first: it stays in view however many settings rows follow.
         self.generate = _button("Generate mesh", c.generate)
         self.cancel = _button("Cancel", c.cancel)
         box.add_child(_row(self.generate, self.cancel))
+        self.settings = {}
+        for item in setting_fields():
+            row, widgets = _setting_row(item, c)
+            self.settings[item.name] = (item, row, widgets)
+            box.add_child(row)
         self.progress = gui.ProgressBar()
         box.add_child(self.progress)
         self.status = gui.Label("")

@@ -32,6 +32,25 @@ def _num(value) -> str:
     return text if len(text) <= 6 else f"{value:.3g}"
 
 
+def mesh_report_lines(report, width: int = 60) -> list[str]:
+    """What the mesher's report says beyond the counts: areas left out by reason, and warnings.
+
+    Parameters
+    ----------
+    report : mesher.report.MeshReport
+    width : int
+        Longest line; longer warnings are cut with "...".
+    """
+    lines = []
+    left = report.left_out_mm2()
+    if left:
+        lines.append("left out (mm^2): " + ", ".join(f"{reason} {area:.0f}" for reason, area in left.items()))
+    for warning in report.warnings:
+        text = f"warning: {warning}"
+        lines.append(text if len(text) <= width else text[:width - 3] + "...")
+    return lines
+
+
 def quality_table(report: dict, mode: str = "landmarks") -> str:
     """The report's metrics as rows: min, mean, max, limit, cells beyond it,
     and the paper's maximum for the mode's case; then the checkMesh figures.

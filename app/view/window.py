@@ -21,7 +21,7 @@ from ..state import MODES, write_json_atomic
 from . import geometry as geo
 from .legend import colour_map, value_range
 from .panels import COLOUR_BASE, TABLES, Panel
-from .report import quality_table
+from .report import mesh_report_lines, quality_table
 
 #: Skin a little darker than life, so that white landmark names read on it.
 SURFACE_COLOURS = {"surface1": (0.62, 0.45, 0.36), "surface2": (0.35, 0.45, 0.7)}
@@ -283,6 +283,29 @@ class MainWindow:
             return np.asarray(metric, float), state.colour_by, ""
         return mesh.cell_layer.astype(float), "layer", ""
 
+    def _sync_settings(self, doc) -> None:
+        """The settings rows of the document's mode, with its values; the other mode's rows hidden."""
+        from mesher.levels import UniformSpacing
+
+        from .panels import LAYER_RULES
+
+        settings = doc.settings.for_mode(doc.mode)
+        for name, (item, row, widgets) in self.panel.settings.items():
+            row.visible = doc.mode in item.modes
+            if not row.visible:
+                continue
+            value = getattr(settings, name)
+            if item.kind == "choice":
+                widgets[0].selected_index = item.choices.index(value)
+            elif item.kind == "layers":
+                spacing = isinstance(value, UniformSpacing)
+                widgets[0].selected_index = LAYER_RULES.index("spacing (mm)") if spacing else 0
+                widgets[1].set_value(value.spacing_mm if spacing else float(getattr(value, "n", 5)))
+            elif item.kind == "smoothing":
+                widgets[0].int_value = value.iterations
+            else:
+                widgets[0].set_value(float(value))
+
     def _sync_widgets(self, state) -> None:
         p = self.panel
         doc = state.document
@@ -326,8 +349,7 @@ class MainWindow:
         if self._changed("history", tuple(history)):
             p.history.set_items(history)
             p.history.selected_index = state.position
-        p.grid.set_value(doc.settings.grid_mm)
-        p.layers.int_value = doc.settings.layers
+        self._sync_settings(doc)
         busy = state.job is not None
         p.generate.enabled = not busy
         p.cancel.enabled = busy and not state.job.cancel_requested
@@ -675,7 +697,8 @@ def _report_text(state) -> str:
     if state.mesh_result is None:
         return ""
     mesh = state.mesh_result.mesh
-    head = f"{mesh.n_cells} wedges, {mesh.n_points} nodes, face sets: {', '.join(mesh.face_sets)}"
+    head = "\n".join([f"{mesh.n_cells} wedges, {mesh.n_points} nodes, face sets: {', '.join(mesh.face_sets)}",
+                      *mesh_report_lines(state.mesh_result.report)])
     if not state.quality_report:
         return head
     return head + "\n" + quality_table(state.quality_report, state.document.mode)

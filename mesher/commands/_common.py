@@ -8,33 +8,16 @@ from pathlib import Path
 
 from ..atomic import atomic_output
 from ..errors import ParameterError
+from ._settings_args import describe, positive_float, positive_int
 
 
-def positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value != value or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a positive number")
-    return value
+def add_layer_arguments(parser: argparse.ArgumentParser, default_rule) -> None:
+    """``--layers N | --spacing MM | --first-layer MM [--growth R] [--graded-side S]``.
 
-
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number of at least 1")
-    return value
-
-
-def add_layer_arguments(parser: argparse.ArgumentParser, default_layers: int | None = 5) -> None:
-    """``--layers N | --spacing MM | --first-layer MM [--growth R] [--graded-side S]``."""
-    group = parser.add_argument_group("layers along the columns")
-    group.add_argument("--layers", type=positive_int, metavar="N",
-                       help=f"number of layers in every column (default {default_layers})" if default_layers else "number of layers in every column")
+    ``default_rule`` is the settings type's own rule, shown as the default.
+    """
+    group = parser.add_argument_group(f"layers along the columns (default {describe(default_rule)})")
+    group.add_argument("--layers", type=positive_int, metavar="N", help="number of layers in every column")
     group.add_argument("--spacing", type=positive_float, metavar="MM",
                        help="largest layer height; the layer count follows the thickest column")
     group.add_argument("--first-layer", type=positive_float, metavar="MM",
@@ -47,8 +30,8 @@ def add_layer_arguments(parser: argparse.ArgumentParser, default_layers: int | N
                        help="graded layers: at most M graded layers, the rest uniform")
 
 
-def layers_from_args(args, default_layers: int = 5):
-    """The layer rule the arguments ask for."""
+def layers_from_args(args):
+    """The layer rule the arguments ask for; None when none was asked for (the type's default)."""
     from ..levels import Graded, UniformCount, UniformSpacing
 
     if args.spacing is not None and (args.layers is not None or args.first_layer is not None):
@@ -57,7 +40,60 @@ def layers_from_args(args, default_layers: int = 5):
         return Graded(args.first_layer, args.growth, args.layers or 10, args.graded_side, args.graded_layers)
     if args.spacing is not None:
         return UniformSpacing(args.spacing)
-    return UniformCount(args.layers or default_layers)
+    if args.layers is not None:
+        return UniformCount(args.layers)
+    return None
+
+
+def add_smoothing_arguments(group, default) -> None:
+    """``--smooth N [--smooth-lambda L] [--smooth-mu M]`` with ``default`` (a Smoothing) shown."""
+    # A plain int: Smoothing itself says what range it takes.
+    group.add_argument("--smooth", type=int, metavar="N",
+                       help=f"Taubin iterations, 0 = off (default {default.iterations})")
+    group.add_argument("--smooth-lambda", type=float, metavar="L", help=f"Taubin lambda (default {default.lam:g})")
+    group.add_argument("--smooth-mu", type=float, metavar="M", help=f"Taubin mu (default {default.mu:g})")
+
+
+def smoothing_from_args(args, default):
+    """The Smoothing the flags ask for (``default`` with them applied), or None if none was given."""
+    import dataclasses
+
+    changes = {k: v for k, v in (("iterations", args.smooth), ("lam", getattr(args, "smooth_lambda", None)),
+                                 ("mu", getattr(args, "smooth_mu", None))) if v is not None}
+    return dataclasses.replace(default, **changes) if changes else None
+
+
+def parse_vector(text: str):
+    """Three comma-separated numbers, e.g. ``0,0,1``."""
+    import numpy as np
+
+    try:
+        values = [float(v) for v in text.replace(" ", "").split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3 or not np.all(np.isfinite(values)):
+        raise ParameterError(f"{text!r}: expected three numbers separated by commas, e.g. 0,0,1")
+    return np.array(values)
+
+
+def add_frame_arguments(group) -> None:
+    """``--frame input|pca``, ``--axis X,Y,Z``, ``--origin X,Y,Z``."""
+    group.add_argument("--frame", choices=("input", "pca"),
+                       help="projection frame: the input's z axis (default) or a PCA fit")
+    group.add_argument("--axis", metavar="X,Y,Z", help="projection axis (overrides --frame)")
+    group.add_argument("--origin", metavar="X,Y,Z",
+                       help="origin of the projection frame (with --axis; the grid is laid out from it)")
+
+
+def frame_from_args(args):
+    """The frame setting the flags ask for, or None for the default."""
+    from ..frame import frame_from_axis
+
+    if args.origin and not args.axis:
+        raise ParameterError("--origin needs --axis")
+    if args.axis:
+        return frame_from_axis(parse_vector(args.axis), parse_vector(args.origin) if args.origin else None)
+    return args.frame
 
 
 def add_output_arguments(parser: argparse.ArgumentParser) -> None:

@@ -9,77 +9,73 @@ HELP = "three-zone CFD mesh: deadspace, respirator medium and outside air over a
 ORDER = 15
 
 
+#: CfdSettings fields with a flag of their own, by group.
+GRID_FLAGS = ("grid_mm", "refine_mm", "margin_mm")
+EXTERIOR_FLAGS = ("exterior_distance_mm", "domain_depth_mm")
+LAYER_FLAGS = ("gap_layers", "wall_layers")
+RESPIRATOR_FLAGS = ("respirator_thickness_mm", "max_walls")
+LIMIT_FLAGS = ("max_skewness", "max_aspect_ratio", "max_squish")
+FLAGGED = GRID_FLAGS + EXTERIOR_FLAGS + LAYER_FLAGS + RESPIRATOR_FLAGS + LIMIT_FLAGS + ("max_wall_slope",)
+
+
 def add_arguments(parser) -> None:
+    from ..settings import CfdSettings
+    from ._settings_args import add_settings_arguments
+
+    defaults = CfdSettings()
+    outside = defaults.outside_layers
     parser.add_argument("head", help="the headform surface (closed or open)")
     parser.add_argument("respirator", help="the respirator: a closed shell with wall thickness, or an open surface")
     add_output_arguments(parser)
+    parser.add_argument("--session", metavar="FILE.json", help="also save a session to rebuild the mesh with 'pentamesh run'")
     parser.add_argument("--preset", choices=("paper",),
                         help="the paper's configuration: Segment K 232 x 251 mm, 4 mm cells (2 mm under the "
-                             "respirator), zone III 6 x 0.5 mm + 20 layers, domain 160 mm deep")
+                             "respirator), zone III 6 x 0.5 mm + 20 layers, domain 160 mm deep (flags given "
+                             "replace the preset's values)")
     grid = parser.add_argument_group("Segment K")
-    grid.add_argument("--grid", type=positive_float, metavar="MM", help="base cell size (default 4 mm)")
-    grid.add_argument("--refine", type=positive_float, metavar="MM",
-                      help="cell size where the respirator projects; grid / refine = 2, 4, 8 ... (default 2 mm)")
+    add_settings_arguments(grid, CfdSettings, GRID_FLAGS)
     grid.add_argument("--size", type=positive_float, nargs=2, metavar=("W", "H"),
-                      help="Segment K size, centred on the respirator (mm)")
-    grid.add_argument("--margin", type=positive_float, metavar="MM",
-                      help="without --size: the respirator's footprint grown by this (default 30 mm)")
+                      help="Segment K size, centred on the respirator (mm; default: the margin decides)")
     ext = parser.add_argument_group("exterior")
-    ext.add_argument("--exterior-distance", type=positive_float, metavar="MM",
-                     help="exterior plane this far above the highest point (default 40 mm)")
-    ext.add_argument("--domain-depth", type=positive_float, metavar="MM",
-                     help="leave out columns whose head is deeper than this below the exterior (paper: 160)")
+    add_settings_arguments(ext, CfdSettings, EXTERIOR_FLAGS)
     ext.add_argument("--exterior", metavar="FILE", help="an exterior surface instead of the plane")
     layers = parser.add_argument_group("layers")
-    layers.add_argument("--gap-layers", type=positive_int, metavar="N", help="layers of each air gap below a wall (5)")
-    layers.add_argument("--wall-layers", type=positive_int, metavar="N", help="layers across the medium (1)")
-    layers.add_argument("--outside-layers", type=positive_int, metavar="N", help="layers of the outside air (26)")
+    add_settings_arguments(layers, CfdSettings, LAYER_FLAGS)
+    layers.add_argument("--outside-layers", type=positive_int, metavar="N",
+                        help=f"layers of the outside air (default {outside.n_layers(None)})")
     layers.add_argument("--first-layer", type=positive_float, metavar="MM",
-                        help="outside air: boundary layer height on the respirator (0.5)")
-    layers.add_argument("--growth", type=positive_float, metavar="R", help="outside air: boundary layer growth (1.0)")
-    layers.add_argument("--boundary-layers", type=positive_int, metavar="M", help="outside air: graded layers (6)")
+                        help=f"outside air: boundary layer height on the respirator (default {outside.first_mm:g} mm)")
+    layers.add_argument("--growth", type=positive_float, metavar="R",
+                        help=f"outside air: boundary layer growth (default {outside.growth:g})")
+    layers.add_argument("--boundary-layers", type=positive_int, metavar="M",
+                        help=f"outside air: graded layers (default {outside.n_graded})")
     resp = parser.add_argument_group("respirator")
-    resp.add_argument("--thickness", type=positive_float, metavar="MM",
-                      help="wall thickness of an open respirator surface (default 3 mm)")
-    resp.add_argument("--max-walls", type=positive_int, metavar="N",
-                      help="walls one column can hold, counted from the top (default 2: lip and cup)")
+    add_settings_arguments(resp, CfdSettings, RESPIRATOR_FLAGS)
     steep = resp.add_mutually_exclusive_group()
-    steep.add_argument("--max-wall-slope", type=positive_float, metavar="S",
-                       help="lower the respirator where it is steeper than |dz/dxy| = S along z (default 5, "
-                            "about 79 degrees): nearly vertical cup sides otherwise give sliver cells")
+    add_settings_arguments(steep, CfdSettings, ("max_wall_slope",))
     steep.add_argument("--keep-steep-walls", action="store_true",
                        help="mesh the respirator's walls exactly as found, however steep")
     opts = parser.add_argument_group("meshing")
-    opts.add_argument("--smooth", type=int, metavar="N", help="Taubin iterations (default 10, 0 = off)")
+    opts.add_argument("--smooth", type=int, metavar="N",
+                      help=f"Taubin iterations, 0 = off (default {defaults.smoothing.iterations})")
     opts.add_argument("--no-repair", action="store_true", help="keep the cells checkMesh would reject")
-    opts.add_argument("--max-cell-skewness", type=positive_float, metavar="S",
-                      help="leave out cells beyond this Fluent equiangle skewness (default 0.94)")
-    opts.add_argument("--max-aspect-ratio", type=positive_float, metavar="A",
-                      help="leave out cells beyond this Fluent aspect ratio (default 300)")
-    opts.add_argument("--max-squish", type=positive_float, metavar="Q",
-                      help="leave out cells beyond this Fluent squish (default 0.95)")
+    add_settings_arguments(opts, CfdSettings, LIMIT_FLAGS)
     opts.add_argument("--units", choices=("mm", "cm", "m"), default="mm", help="units of the surface files (default mm)")
 
 
 def settings_from_args(args):
+    """CfdSettings: the defaults (or the preset) with every given flag applied."""
+    import dataclasses
+
     from ..levels import Graded
-    from ..smooth import Smoothing
-    from ..stack import CfdSettings, paper_settings
+    from ..settings import CfdSettings, paper_settings
+    from ._settings_args import changes_from_args
 
     base = paper_settings() if args.preset == "paper" else CfdSettings()
-    changes = {}
-    for arg, key in (("grid", "grid_mm"), ("refine", "refine_mm"), ("margin", "margin_mm"),
-                     ("exterior_distance", "exterior_distance_mm"), ("domain_depth", "domain_depth_mm"),
-                     ("gap_layers", "gap_layers"), ("wall_layers", "wall_layers"),
-                     ("thickness", "respirator_thickness_mm"), ("max_walls", "max_walls"),
-                     ("max_wall_slope", "max_wall_slope"), ("max_cell_skewness", "max_skewness"),
-                     ("max_aspect_ratio", "max_aspect_ratio"), ("max_squish", "max_squish")):
-        value = getattr(args, arg)
-        if value is not None:
-            changes[key] = value
+    changes = changes_from_args(CfdSettings, args, FLAGGED)
     if args.size is not None:
         changes["size_xy"] = tuple(args.size)
-    if args.grid is not None and args.refine is None and base.refine_mm is not None and base.refine_mm >= args.grid:
+    if args.grid_mm is not None and args.refine_mm is None and base.refine_mm is not None and base.refine_mm >= args.grid_mm:
         changes["refine_mm"] = None
     rule = base.outside_layers
     if any(v is not None for v in (args.outside_layers, args.first_layer, args.growth, args.boundary_layers)):
@@ -89,12 +85,12 @@ def settings_from_args(args):
         graded = args.boundary_layers if args.boundary_layers is not None else getattr(rule, "n_graded", 6)
         changes["outside_layers"] = Graded(first, growth, n, "bottom", min(graded, n - 1) if n > 1 else None)
     if args.smooth is not None:
-        changes["smoothing"] = Smoothing(args.smooth, vertical=False)
+        changes["smoothing"] = dataclasses.replace(base.smoothing, iterations=args.smooth)
     if args.no_repair:
         changes["repair"] = False
     if args.keep_steep_walls:
         changes["max_wall_slope"] = None
-    return CfdSettings(**{**base.__dict__, **changes})
+    return base.replace(**changes)
 
 
 def run(args) -> int:
@@ -113,6 +109,11 @@ def run(args) -> int:
     result = mesh_cfd(head, respirator, settings, exterior=exterior)
     report = {**result.report, "seconds": {"load": round(load_s, 6), **result.report["seconds"]}}
     written, report = export_with_report(result.mesh, report, args)
+    if args.session:
+        from ..session import cfd_session, save_session
+
+        save_session(cfd_session(args.head, args.respirator, settings, units=args.units, exterior_path=args.exterior,
+                                 output=args.output, output_format=args.format), args.session)
     from ..report import summary_lines
 
     for line in summary_lines(report, args.output, written.name):

@@ -2,93 +2,61 @@
 
 from __future__ import annotations
 
-from ..tolerances import MAX_SLOPE
-from ._common import (add_layer_arguments, add_output_arguments, check_output_target, export_with_report,
-                      layers_from_args, positive_float)
+from ._common import (add_frame_arguments, add_layer_arguments, add_output_arguments, add_smoothing_arguments,
+                      check_output_target, export_with_report, frame_from_args, layers_from_args,
+                      smoothing_from_args)
+from ._settings_args import add_settings_arguments, changes_from_args
 
 NAME = "mesh"
 HELP = "mesh the volume between two surfaces with layers of wedges"
 ORDER = 10
 
 
-def parse_vector(text: str):
-    import numpy as np
-
-    from ..errors import ParameterError
-
-    try:
-        values = [float(v) for v in text.replace(" ", "").split(",")]
-    except ValueError:
-        values = []
-    if len(values) != 3 or not np.all(np.isfinite(values)):
-        raise ParameterError(f"{text!r}: expected three numbers separated by commas, e.g. 0,0,1")
-    return np.array(values)
+#: MeshSettings fields with a flag of their own.
+FLAGGED = ("grid_mm", "refine_mm", "min_thickness_mm", "max_slope", "wall_layer_cells", "keep_pieces",
+           "max_cell_skewness", "max_aspect_ratio", "max_squish")
 
 
 def add_arguments(parser) -> None:
+    from ..settings import MeshSettings
+
     parser.add_argument("surface1", help="the lower surface (e.g. the headform); z points from it to surface 2")
     parser.add_argument("surface2", help="the upper surface (e.g. the respirator)")
     add_output_arguments(parser)
     grid = parser.add_argument_group("Segment K (the base grid)")
-    grid.add_argument("--grid", type=positive_float, default=1.0, metavar="MM", help="base cell size (default 1 mm)")
-    grid.add_argument("--refine", type=positive_float, metavar="MM",
-                      help="cell size where surface 2 projects; grid / refine must be 2, 4, 8 ...")
-    add_layer_arguments(parser)
+    add_settings_arguments(grid, MeshSettings, ("grid_mm", "refine_mm"))
+    add_layer_arguments(parser, MeshSettings().layers)
     opts = parser.add_argument_group("meshing")
-    opts.add_argument("--smooth", type=int, default=10, metavar="N", help="Taubin iterations (default 10, 0 = off)")
-    opts.add_argument("--smooth-lambda", type=float, default=0.5, metavar="L", help="Taubin lambda (default 0.5)")
-    opts.add_argument("--smooth-mu", type=float, default=-0.53, metavar="M", help="Taubin mu (default -0.53)")
-    opts.add_argument("--min-thickness", type=positive_float, default=0.1, metavar="MM",
-                      help="thinner gaps are left out and reported (default 0.1 mm)")
-    opts.add_argument("--max-slope", type=positive_float, default=MAX_SLOPE, metavar="S",
-                      help=f"leave out cells where a surface is steeper than |dz/dxy| = S (default {MAX_SLOPE:g})")
-    opts.add_argument("--wall-layer-cells", type=positive_float, default=2.0, metavar="K",
-                      help="layers on the surfaces at most K cell sizes tall (default 2)")
+    add_smoothing_arguments(opts, MeshSettings().smoothing)
+    add_settings_arguments(opts, MeshSettings, FLAGGED[2:])
     opts.add_argument("--no-wall-cap", action="store_true",
                       help="keep the layer rule exactly (the paper's); may fail checkMesh on steep, deep regions")
-    opts.add_argument("--max-cell-skewness", type=positive_float, metavar="S",
-                      help="also leave out cells beyond this Fluent equiangle skewness (e.g. 0.94)")
-    opts.add_argument("--max-aspect-ratio", type=positive_float, metavar="A",
-                      help="also leave out cells beyond this Fluent aspect ratio (e.g. 300)")
-    opts.add_argument("--max-squish", type=positive_float, metavar="Q", help="also leave out cells beyond this squish (e.g. 0.95)")
-    opts.add_argument("--keep-pieces", choices=("largest", "all"), default="largest",
-                      help="keep the largest connected piece (default) or all pieces")
     opts.add_argument("--units", choices=("mm", "cm", "m"), default="mm", help="units of both surface files (default mm)")
-    opts.add_argument("--frame", choices=("input", "pca"), default="input",
-                      help="projection frame: the input's z axis (default) or a PCA fit")
-    opts.add_argument("--axis", metavar="X,Y,Z", help="projection axis (overrides --frame)")
-    opts.add_argument("--origin", metavar="X,Y,Z", help="origin of the projection frame (with --axis; the grid is laid out from it)")
-    opts.add_argument("--names", nargs=2, metavar=("NAME1", "NAME2"), default=("surface1", "surface2"),
-                      help="names of the boundary sets on the two surfaces")
+    add_frame_arguments(opts)
+    opts.add_argument("--names", nargs=2, metavar=("NAME1", "NAME2"),
+                      help=f"names of the boundary sets on the two surfaces (default {' '.join(MeshSettings().surface_names)})")
 
 
-def settings_from_args(args):
-    from ..pipeline import MeshSettings
-    from ..smooth import Smoothing
+def settings_from_args(args, cls=None, flagged=FLAGGED):
+    """The settings the flags ask for: the type's defaults with every given flag applied."""
+    from ..settings import MeshSettings
 
-    from ..errors import ParameterError
-    from ..frame import frame_from_axis
-
-    if args.origin and not args.axis:
-        raise ParameterError("--origin needs --axis")
-    frame = args.frame
-    if args.axis:
-        frame = frame_from_axis(parse_vector(args.axis), parse_vector(args.origin) if args.origin else None)
-    return MeshSettings(
-        grid_mm=args.grid,
-        refine_mm=args.refine,
-        layers=layers_from_args(args),
-        smoothing=Smoothing(args.smooth, args.smooth_lambda, args.smooth_mu),
-        min_thickness_mm=args.min_thickness,
-        max_slope=args.max_slope,
-        frame=frame,
-        surface_names=tuple(args.names),
-        wall_layer_cells=None if args.no_wall_cap else args.wall_layer_cells,
-        keep_pieces=args.keep_pieces,
-        max_cell_skewness=args.max_cell_skewness,
-        max_aspect_ratio=args.max_aspect_ratio,
-        max_squish=args.max_squish,
-    )
+    cls = cls or MeshSettings
+    changes = changes_from_args(cls, args, flagged)
+    layers = layers_from_args(args)
+    if layers is not None:
+        changes["layers"] = layers
+    smoothing = smoothing_from_args(args, cls().smoothing)
+    if smoothing is not None:
+        changes["smoothing"] = smoothing
+    frame = frame_from_args(args)
+    if frame is not None:
+        changes["frame"] = frame
+    if getattr(args, "names", None):
+        changes["surface_names"] = tuple(args.names)
+    if getattr(args, "no_wall_cap", False):
+        changes["wall_layer_cells"] = None
+    return cls(**changes)
 
 
 def run(args) -> int:

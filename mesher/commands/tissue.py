@@ -17,21 +17,25 @@ HELP = "mesh the soft-tissue layer between a face and landmarks with depths"
 ORDER = 20
 
 
+#: TissueSettings fields with a flag of their own.
+FLAGGED = ("grid_mm", "method", "offset", "min_thickness_mm", "max_cell_skewness", "max_aspect_ratio", "max_squish")
+
+
 def add_arguments(parser) -> None:
+    from ..settings import TissueSettings
+    from ._common import add_layer_arguments, add_smoothing_arguments
+    from ._settings_args import add_settings_arguments
+
     parser.add_argument("face", metavar="FACE", help="face surface (STL, OBJ, PLY, ...), +z anterior")
-    parser.add_argument("landmarks", metavar="LANDMARKS", help="landmarks: .csv, .json, .mrk.json or .pp")
+    parser.add_argument("landmarks", metavar="LANDMARKS", help="landmarks: .csv, .json, .mrk.json, .fcsv or .pp")
     parser.add_argument("-o", "--output", required=True, metavar="OUT", help="mesh file; the extension picks the format")
     parser.add_argument("--format", help="output format name (e.g. gmsh22, fluent)")
     parser.add_argument("--table", default="ttable2023", metavar="NAME|FILE",
                         help="depth table for landmarks without a depth: ttable2023 (default), rhine1983 or a CSV file")
-    parser.add_argument("--method", choices=("paper", "smooth"), default="smooth",
-                        help="virtual surface: the paper's Delaunay interpolation or a thin-plate spline (default)")
-    parser.add_argument("--offset", choices=("z", "normal"), default="z",
-                        help="apply depths along -z (default, the paper) or along the skin normal")
-    group = parser.add_mutually_exclusive_group()
-    group.add_argument("--spacing", type=float, metavar="MM", help="layer spacing in mm (default 1, the paper)")
-    group.add_argument("--layers", type=int, metavar="N", help="number of layers in every column")
-    parser.add_argument("--grid", type=float, metavar="MM", help="base grid size in mm (default 5)")
+    defaults = TissueSettings()
+    add_settings_arguments(parser, TissueSettings, FLAGGED)
+    add_layer_arguments(parser, defaults.layers)
+    add_smoothing_arguments(parser.add_argument_group("smoothing"), defaults.smoothing)
     parser.add_argument("--units", default="mm", choices=("mm", "cm", "m"),
                         help="units of the face file and of the landmark coordinates (default mm)")
     parser.add_argument("--report", metavar="FILE.json", help="write the thickness and mesh report here")
@@ -39,34 +43,46 @@ def add_arguments(parser) -> None:
     parser.add_argument("--force", action="store_true", help="write even if some wedges have non-positive volume")
 
 
+def settings_from_args(args):
+    """TissueSettings: the defaults with every given flag applied."""
+    from ..settings import TissueSettings
+    from ._common import layers_from_args, smoothing_from_args
+    from ._settings_args import changes_from_args
+
+    changes = changes_from_args(TissueSettings, args, FLAGGED)
+    layers = layers_from_args(args)
+    if layers is not None:
+        changes["layers"] = layers
+    smoothing = smoothing_from_args(args, TissueSettings().smoothing)
+    if smoothing is not None:
+        changes["smoothing"] = smoothing
+    return TissueSettings(**changes)
+
+
 def run(args) -> int:
     from ..depth_tables import load_table
-    from ..errors import ParameterError
     from ..export import format_for
     from ..landmark_io import read_landmarks
     from ..session import save_session, tissue_session
     from ..surface import read_surface
-    from ..tissue import TISSUE_GRID_MM, mesh_tissue, tissue_settings
+    from ..tissue import mesh_tissue
     from ._common import export_with_report
 
-    if args.spacing is not None and not args.spacing > 0:
-        raise ParameterError(f"--spacing {args.spacing}; expected a positive number of mm")
+    settings = settings_from_args(args)
     format_for(args.output, args.format)  # an unknown extension fails before any work
     face = read_surface(args.face, units=args.units)
     table = load_table(args.table)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         landmarks = read_landmarks(args.landmarks, face, table=table, units=args.units)
-        settings = tissue_settings(spacing_mm=1.0 if args.spacing is None else args.spacing, layers=args.layers,
-                                   grid_mm=TISSUE_GRID_MM if args.grid is None else args.grid)
-        result = mesh_tissue(face, landmarks, settings, method=args.method, offset=args.offset)
+        result = mesh_tissue(face, landmarks, settings)
     notes = [str(w.message) for w in caught] + list(result.report["warnings"])
     report = dict(result.report, face=str(args.face), landmarks_file=str(args.landmarks), table=table.name,
                   output=str(args.output))
     export_with_report(result.mesh, report, args)
     if args.session:
-        session = tissue_session(args.face, landmarks, settings, method=args.method, offset=args.offset,
-                                 units=args.units, table=table.name, output=args.output, output_format=args.format)
+        session = tissue_session(args.face, landmarks, settings, units=args.units, table=table.name,
+                                 output=args.output, output_format=args.format)
         save_session(session, args.session)
     for note in notes:
         print(f"pentamesh: warning: {note}", file=sys.stderr)
