@@ -320,7 +320,7 @@ class MesherBackend:
 
     def _frame_from_session(self, value, surfaces: dict, how: str | None) -> Frame:
         from mesher.frame import frame_from_axis
-        from mesher.settings import frame_from_json
+        from mesher.settings_json import frame_from_json
 
         frame = frame_from_json(value)
         if isinstance(frame, str):

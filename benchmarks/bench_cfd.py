@@ -49,7 +49,7 @@ SCALING_FACTORS = (1.0, 1.5, 2.0, 2.5, 3.0, 3.45)
 def refined_paper_settings(factor: float):
     """The paper preset refined ``factor`` times in x, y and z (1: the paper's case)."""
     from mesher.levels import Graded
-    from mesher.stack import paper_settings
+    from mesher.settings import paper_settings
 
     if factor == 1.0:
         return paper_settings()

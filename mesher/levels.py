@@ -154,6 +154,10 @@ class Graded:
                 "layers": int(self.n), "side": self.side, "n_graded": self.n_graded}
 
 
+#: Layer rules by the names their dict form gives (:mod:`mesher.settings_json`).
+LAYER_RULES = {cls.__name__: cls for cls in (UniformCount, UniformSpacing, Graded)}
+
+
 def cap_wall_layers(offsets: np.ndarray, cap_mm: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Limit the height of the first and last layer of each column.
 

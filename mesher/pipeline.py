@@ -135,9 +135,15 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
         limits, (settings.zone_name,), nothing_left)
     stage("build", 0.9)
     stage("assemble", 1.0)
-    built, mesh, repaired = assembled.built, assembled.mesh, assembled.repaired
+    report = _report(front, (s1, s2), settings, columns, areas, assembled, limits, stage.seconds, warnings_out)
+    return MeshResult(assembled.mesh, report, frame, footprint, columns)
 
+
+def _report(front, surfaces, settings: MeshSettings, columns: Columns, areas, assembled, limits, seconds, warnings):
+    """Problem 1's MeshReport: areas left out by column status and reason, thickness, column counts."""
+    footprint, built, repaired = front.footprint, assembled.built, assembled.repaired
     dual = dual_areas(footprint)
+    status_counts = np.bincount(columns.status, minlength=len(STATUS_NAMES))
     status_area = np.bincount(columns.status, weights=dual, minlength=len(STATUS_NAMES))
     tri_area = footprint.triangle_areas()
     thickness = built.z2 - built.z1
@@ -148,15 +154,14 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
         "rejected_by_checks": float(tri_area[repaired.rejected].sum()),
         "small_pieces": float(tri_area[assembled.dropped_small].sum()),
     }
-    report = stack_report(
-        "two_surfaces", (s1, s2), settings.as_dict(), front, assembled, limits, left_out, built.smooth_info,
-        stage.seconds, warnings_out,
+    return stack_report(
+        "two_surfaces", surfaces, settings.as_dict(), front, assembled, limits, left_out, built.smooth_info,
+        seconds, warnings,
         counts={"columns_wall_layers_capped": int(built.capped.sum())},
         details={
-            "column_counts": {STATUS_NAMES[k]: int(v) for k, v in enumerate(np.bincount(columns.status, minlength=len(STATUS_NAMES)))},
+            "column_counts": {STATUS_NAMES[k]: int(v) for k, v in enumerate(status_counts)},
             "thickness_mm": {"min": float(thickness.min()), "max": float(thickness.max()), "mean": float(thickness.mean())},
         })
-    return MeshResult(mesh, report, frame, footprint, columns)
 
 
 @dataclass(frozen=True)

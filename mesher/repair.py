@@ -133,6 +133,45 @@ def _fluent_metrics(points: np.ndarray, wedges: np.ndarray, names) -> dict:
     return {name: getattr(quality, name) for name in names}
 
 
+def _judge_fluent(layout, rows: np.ndarray, fluent: dict, worst: dict) -> tuple[np.ndarray, int]:
+    """Fluent's cell metrics of a layout's cells that are not regular by construction.
+
+    Records the worst figure per base triangle in ``worst`` (updated in place).
+
+    Returns
+    -------
+    bad : (b,) int64
+        Base triangles (rows of the footprint) with a cell beyond a limit.
+    judged : int
+        Cells judged.
+    """
+    if not fluent:
+        return np.zeros(0, dtype=np.int64), 0
+    suspects = np.flatnonzero(~layout.regular())
+    metrics = _fluent_metrics(*layout.cells(suspects), fluent)
+    cell_tri = rows[suspects // layout.n_layers]
+    bad = np.zeros(0, dtype=np.int64)
+    for name, limit in fluent.items():
+        np.maximum.at(worst[name], cell_tri, metrics[name])
+        bad = np.union1d(bad, cell_tri[metrics[name] > limit])
+    return bad, len(suspects)
+
+
+def _judge_faces(layout, rows: np.ndarray, checked, limits: RepairLimits, worst: dict) -> np.ndarray:
+    """OpenFOAM's face figures of a layout's cells, worst per base triangle into ``worst``.
+
+    Returns
+    -------
+    (b,) int64
+        Base triangles (rows of the footprint) next to a face that checkMesh would reject.
+    """
+    around = layout.foam_worst(checked)
+    worst["foam_skewness"][rows] = np.maximum(worst["foam_skewness"][rows], around.skewness)
+    worst["foam_non_orthogonality_deg"][rows] = np.maximum(worst["foam_non_orthogonality_deg"][rows],
+                                                           around.non_orthogonality_deg)
+    return rows[around.bad_triangles(limits.foam_skewness, limits.foam_non_orthogonality_deg)]
+
+
 def _with_neighbours(tri: np.ndarray, active: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """(t,) bool: active triangles sharing a node with any of ``rows`` (including them)."""
     touched = np.zeros(int(tri.max()) + 1, dtype=bool)
@@ -188,32 +227,14 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     fluent = limits.fluent()
     worst = {name: np.zeros(len(tri)) for name in ("foam_skewness", "foam_non_orthogonality_deg", *fluent)}
 
-    def judge_faces(built, rows, checked):
-        """Record the worst face figures per base triangle; return the triangles next to a rejected face."""
-        around = built.layout.foam_worst(checked)
-        worst["foam_skewness"][rows] = np.maximum(worst["foam_skewness"][rows], around.skewness)
-        worst["foam_non_orthogonality_deg"][rows] = np.maximum(worst["foam_non_orthogonality_deg"][rows],
-                                                               around.non_orthogonality_deg)
-        return rows[around.bad_triangles(limits.foam_skewness, limits.foam_non_orthogonality_deg)]
-
     # Round 0: every column. Fluent's metrics depend on the cell alone and
     # the cells that stay never move, so they are judged here only.
     first = build(active, None, False)
     rows = np.flatnonzero(active)
-    bad_tri = np.zeros(0, dtype=np.int64)
-    judged = 0
-    if fluent:
-        n_layers = first.layout.n_layers
-        suspects = np.flatnonzero(~first.layout.regular())
-        judged = len(suspects)
-        metrics = _fluent_metrics(*first.layout.cells(suspects), fluent)
-        cell_tri = rows[suspects // n_layers]
-        for name, limit in fluent.items():
-            np.maximum.at(worst[name], cell_tri, metrics[name])
-            bad_tri = np.union1d(bad_tri, cell_tri[metrics[name] > limit])
+    bad_tri, judged = _judge_fluent(first.layout, rows, fluent, worst)
     # OpenFOAM's face checks see every face in the first round: a face
     # between two regular cells can still be skewed (seen on the NIOSH pair).
-    bad_tri = np.union1d(bad_tri, judge_faces(first, rows, None))
+    bad_tri = np.union1d(bad_tri, _judge_faces(first.layout, rows, None, limits, worst))
     if not enabled or len(bad_tri) == 0:
         return RepairResult(build(active, first, True), active, rejected, dropped, n_pieces, 0, worst, judged)
 
@@ -238,5 +259,5 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
         worst["foam_non_orthogonality_deg"][recheck] = 0.0
         region = _with_neighbours(tri, active, np.flatnonzero(recheck))
         local_rows = np.flatnonzero(region)
-        bad_tri = judge_faces(build(region, first, False), local_rows, recheck[local_rows])
+        bad_tri = _judge_faces(build(region, first, False).layout, local_rows, recheck[local_rows], limits, worst)
     return RepairResult(build(active, first, True), active, rejected, dropped, n_pieces, attempt, worst, judged)

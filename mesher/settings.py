@@ -29,14 +29,11 @@ import numpy as np
 
 from .errors import ParameterError
 from .footprint import refinement_levels
-from .frame import Frame
-from .levels import Graded, UniformCount, UniformSpacing
+from .levels import LAYER_RULES, Graded, UniformCount, UniformSpacing
+from .settings_json import from_json, to_json
 from .smooth import Smoothing
 from .tolerances import (CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH, MAX_SLOPE, MAX_WALL_SLOPE,
                          MIN_AIR_GAP_MM, MIN_LAYER_MM, MIN_THICKNESS_MM, MIN_WALL_MM)
-
-#: Layer rules by the names their dict form gives.
-LAYER_RULES = {cls.__name__: cls for cls in (UniformCount, UniformSpacing, Graded)}
 
 #: Virtual-surface interpolations and offset directions of problem 2.
 METHODS = ("paper", "smooth")
@@ -113,7 +110,7 @@ class _Settings:
 
     def as_dict(self) -> dict:
         """Every setting as JSON-ready values, the frame included."""
-        return {f.name: _to_json(f.name, getattr(self, f.name)) for f in dataclasses.fields(self)}
+        return {f.name: to_json(f.name, getattr(self, f.name)) for f in dataclasses.fields(self)}
 
     @classmethod
     def from_dict(cls, data: dict, where: str = "settings"):
@@ -131,7 +128,7 @@ class _Settings:
         if unknown:
             raise ParameterError(f"{where}: unknown settings {', '.join(unknown)}; expected some of {', '.join(sorted(known))}")
         try:
-            return cls(**{name: _from_json(name, value, where) for name, value in data.items()})
+            return cls(**{name: from_json(name, value, where) for name, value in data.items()})
         except ParameterError:
             raise
         except (TypeError, ValueError, KeyError, OverflowError) as exc:
@@ -419,85 +416,3 @@ def paper_settings(**overrides) -> CfdSettings:
 
 #: The settings type of each problem (session modes and commands).
 SETTINGS_TYPES = {"two-surfaces": MeshSettings, "tissue": TissueSettings, "cfd": CfdSettings}
-
-
-# --------------------------------------------------------------------------- dict form
-
-def _to_json(name: str, value):
-    if isinstance(value, tuple(LAYER_RULES.values())):
-        return {"rule": type(value).__name__, **dataclasses.asdict(value)}
-    if isinstance(value, Smoothing):
-        return dataclasses.asdict(value)
-    if name == "frame":
-        return frame_to_json(value)
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, tuple):
-        return [v.tolist() if isinstance(v, np.ndarray) else v for v in value]
-    if isinstance(value, (np.floating, np.integer)):
-        return value.item()
-    return value
-
-
-def _from_json(name: str, value, where: str):
-    if name in ("layers", "outside_layers"):
-        if not isinstance(value, dict):
-            raise ParameterError(f"{where}: {name} {value!r}; expected an object with a \"rule\"")
-        layer = dict(value)
-        rule = layer.pop("rule", None)
-        if rule not in LAYER_RULES:
-            raise ParameterError(f"{where}: layer rule {rule!r}; expected UniformCount, UniformSpacing or Graded")
-        return LAYER_RULES[rule](**layer)
-    if name == "smoothing":
-        if not isinstance(value, dict):
-            raise ParameterError(f"{where}: smoothing {value!r}; expected an object")
-        return Smoothing(**value)
-    if name == "frame":
-        return frame_from_json(value, where)
-    if name in ("surface_names", "zone_names"):
-        if not isinstance(value, (list, tuple)) or not all(isinstance(n, str) for n in value):
-            raise ParameterError(f"{where}: {name} {value!r}; expected a list of names")
-        return tuple(value)
-    if name == "bounds_xy" and value is not None:
-        bounds = _vector(value, (2, 2), "bounds_xy", where)
-        if not (bounds[1] > bounds[0]).all():
-            raise ParameterError(f"{where}: bounds_xy {value!r}; expected [[xmin, ymin], [xmax, ymax]] with min < max")
-        return bounds.tolist()
-    if name == "size_xy" and value is not None:
-        return tuple(_vector(value, (2,), "size_xy", where).tolist())
-    return value
-
-
-def frame_to_json(frame):
-    """A frame setting ("input", "pca", Frame or axis) in its JSON form."""
-    if isinstance(frame, Frame):
-        return frame.as_dict()
-    if isinstance(frame, str):
-        return frame
-    return {"axis": np.asarray(frame, dtype=float).tolist()}
-
-
-def _vector(value, shape, what, where) -> np.ndarray:
-    """A finite float array of ``shape`` from JSON, or a ParameterError naming it."""
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        array = None
-    if array is None or array.shape != shape or not np.isfinite(array).all():
-        raise ParameterError(f"{where}: {what} {value!r}; expected {' x '.join(map(str, shape))} finite numbers")
-    return array
-
-
-def frame_from_json(value, where="session"):
-    """The inverse of :func:`frame_to_json`."""
-    if isinstance(value, str):
-        return value
-    if isinstance(value, dict) and {"origin", "rotation"} <= set(value):
-        return Frame(_vector(value["origin"], (3,), "frame origin", where),
-                     _vector(value["rotation"], (3, 3), "frame rotation", where))
-    if isinstance(value, dict) and "axis" in value:
-        axis = _vector(value["axis"], (3,), "frame axis", where)
-        if not np.linalg.norm(axis) > 1e-12:
-            raise ParameterError(f"{where}: frame axis {axis.tolist()} has no direction; expected a non-zero vector")
-        return axis
-    raise ParameterError(f"{where}: frame {value!r}; expected 'input', 'pca', {{origin, rotation}} or {{axis}}")

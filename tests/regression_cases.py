@@ -50,7 +50,8 @@ def case_figures(data: Path) -> dict:
     """Mesh every case; ``{case name: figures}``."""
     from mesher.demo import demo_cup, demo_face
     from mesher.pipeline import MeshSettings, mesh_two_surfaces
-    from mesher.stack import CfdSettings, mesh_cfd
+    from mesher.settings import CfdSettings
+    from mesher.stack import mesh_cfd
     from mesher.surface import read_surface
 
     head = read_surface(data / "headforms" / "niosh_medium_20k.stl")
@@ -61,7 +62,7 @@ def case_figures(data: Path) -> dict:
         out[f"niosh_pair_{grid:g}mm"] = _figures(result.mesh, result.report)
     result = mesh_cfd(head, mask, CfdSettings(grid_mm=8.0, refine_mm=4.0))
     out["cfd_8_4mm"] = _figures(result.mesh, result.report)
-    from mesher.stack import paper_settings
+    from mesher.settings import paper_settings
 
     result = mesh_cfd(head, mask, paper_settings())
     out["cfd_paper"] = _figures(result.mesh, result.report)

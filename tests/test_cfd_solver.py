@@ -20,7 +20,8 @@ import pytest
 from judges import JUDGE_TIMEOUT_S, foam_environment, make_foam_case, unavailable
 
 from mesher.export import write_mesh
-from mesher.stack import CfdSettings, mesh_cfd
+from mesher.settings import CfdSettings
+from mesher.stack import mesh_cfd
 from mesher.surface import read_surface
 
 HEADER = "FoamFile {{ version 2.0; format ascii; class {cls}; location \"{loc}\"; object {obj}; }}\n"

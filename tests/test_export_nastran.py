@@ -34,7 +34,8 @@ def small_cfd_mesh():
     """The three-zone CFD stack on the shared NIOSH head and mask, coarse (25,346 wedges)."""
     from conftest import shared_data_path
 
-    from mesher.stack import CfdSettings, mesh_cfd
+    from mesher.settings import CfdSettings
+    from mesher.stack import mesh_cfd
     from mesher.surface import read_surface
 
     data = shared_data_path()

@@ -68,7 +68,8 @@ def test_steep_cup_sides_no_longer_cut_the_deadspace_off_on_a_fine_grid(niosh_pa
     """On 1 mm cells with thin layers the cup's edge-on sides once gave a ring of rejected columns
     around the cup's front; the largest piece left then held a third of the deadspace."""
     from mesher.levels import Graded
-    from mesher.stack import mesh_cfd, paper_settings
+    from mesher.settings import paper_settings
+    from mesher.stack import mesh_cfd
 
     paper = paper_settings()
     fine = dict(grid_mm=2.0, refine_mm=1.0, min_layer_mm=paper.min_layer_mm / 2, gap_layers=10, wall_layers=2,

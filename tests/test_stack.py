@@ -20,7 +20,9 @@ from mesher.levels import Graded
 from mesher.project import RayHits
 from mesher.respirator import offset_walls, shell_walls
 from mesher.smooth import Smoothing
-from mesher.stack import DEADSPACE, MEDIUM, CfdSettings, fit_intervals, mesh_cfd, screened_fill
+from mesher.cfd_interfaces import fit_intervals, screened_fill
+from mesher.settings import CfdSettings
+from mesher.stack import DEADSPACE, MEDIUM, mesh_cfd
 from mesher.surface import read_surface
 from mesher.topology import face_topology
 
