@@ -333,7 +333,7 @@ class MesherBackend:
 
 
 def with_face_sets(mesh, sets):
-    """``mesh`` with only the face sets named in ``sets``, keeping what the mesher seeded.
+    """``mesh`` with only the face sets named in ``sets``, keeping the topology the mesher knew.
 
     Parameters
     ----------
@@ -345,20 +345,17 @@ def with_face_sets(mesh, sets):
     -------
     mesher.volume.VolumeMesh
         ``mesh`` itself when it has no other sets. Otherwise a copy with the
-        other sets left out, seeded with ``mesh``'s face topology and wedge
-        volumes: a plain ``dataclasses.replace`` would drop them, and the
-        exporters would then number the faces in another order than the
-        command line's (the mesher seeds its column topology, a recomputed
-        one is sorted by node).
+        other sets left out, which keeps ``mesh``'s known face topology and
+        wedge volumes (a recomputed topology would be sorted by node, and the
+        exporters would number the faces in another order than the command
+        line's).
     """
     chosen = set(sets)
     if chosen >= set(mesh.face_sets):
         return mesh
     keep = {name: faces for name, faces in mesh.face_sets.items() if name in chosen}
     kinds = {name: kind for name, kind in mesh.face_set_kinds.items() if name in keep}
-    subset = dataclasses.replace(mesh, face_sets=keep, face_set_kinds=kinds)
-    # Both depend on the points and wedges only, which the copy shares.
-    return subset.seed(topology=mesh.topology, volumes=mesh.cell_volumes())
+    return dataclasses.replace(mesh, face_sets=keep, face_set_kinds=kinds)
 
 
 def entry_from_landmark(lm) -> LandmarkEntry:

@@ -14,7 +14,7 @@ Every mesher of pentamesh is the same stack of columns over Segment K:
    over the problem's builder, which lays out a :class:`~mesher.layout.ColumnLayout`
    and, the last time, its :class:`StackCells` (zones and face sets by the
    problem's rules); then the :class:`~mesher.volume.VolumeMesh` in the input's
-   coordinates, with the structured topology and exact volumes seeded, and
+   coordinates, with the structured topology and exact volumes it knows, and
    every wedge checked positive.
 
 A problem supplies only steps 2 and its builder's zone rules; the report
@@ -331,6 +331,7 @@ def assemble(frame: Frame, footprint: Footprint, active: np.ndarray, settings,
     repaired = repair_columns(tri, active, build, limits, prune=prune, enabled=enabled)
     built = repaired.built
     cells = built.cells
+    volumes = built.layout.wedge_volumes()
     mesh = VolumeMesh(
         points=frame.to_global(cells.points),
         wedges=cells.wedges,
@@ -340,9 +341,9 @@ def assemble(frame: Frame, footprint: Footprint, active: np.ndarray, settings,
         zone_names=tuple(zone_names),
         face_sets=cells.face_sets,
         face_set_kinds=cells.face_set_kinds,
+        known_topology=cells.topology,
+        known_volumes=volumes,
     )
-    volumes = built.layout.wedge_volumes()
-    mesh.seed(topology=cells.topology, volumes=volumes)
     if volumes.min() <= 0:
         raise InternalError(f"{int((volumes <= 0).sum())} wedges with non-positive volume")
     n_pieces = n_pieces if repaired.n_pieces is None else repaired.n_pieces

@@ -57,6 +57,17 @@ class VolumeMesh:
     face_set_kinds : dict of str to str
         ``"wall"``, ``"patch"`` or ``"interface"`` for each face set, used by
         exporters that type their boundaries (Fluent, OpenFOAM).
+    known_topology : FaceTopology, optional
+        The faces of the wedges as their builder knows them (the column
+        structure, :meth:`mesher.layout.ColumnLayout.face_topology`), so they
+        are not searched for again; checked against the wedges' face counts.
+        Default: found from the wedges when first asked for.
+    known_volumes : (k,) float64, optional
+        Exact wedge volumes (mm^3) as the builder computed them; default:
+        computed from the nodes when first asked for.
+
+    ``dataclasses.replace`` keeps both while the points and wedges stay the
+    same arrays (other face sets or zones), and drops them when either changes.
     """
 
     points: np.ndarray
@@ -67,6 +78,10 @@ class VolumeMesh:
     zone_names: tuple = ("volume",)
     face_sets: dict = field(default_factory=dict)
     face_set_kinds: dict = field(default_factory=dict)
+    known_topology: object = field(default=None, repr=False, compare=False)
+    known_volumes: np.ndarray | None = field(default=None, repr=False, compare=False)
+    #: The (points, wedges) arrays the known topology and volumes belong to.
+    known_for: tuple | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self):
         for name, dtype in (
@@ -79,6 +94,19 @@ class VolumeMesh:
             array = np.ascontiguousarray(getattr(self, name), dtype=dtype)
             array.setflags(write=False)
             object.__setattr__(self, name, array)
+        if self.known_for is not None and (self.known_for[0] is not self.points or self.known_for[1] is not self.wedges):
+            # A copy with other nodes or wedges: what was known is not known any more.
+            object.__setattr__(self, "known_topology", None)
+            object.__setattr__(self, "known_volumes", None)
+        object.__setattr__(self, "known_for", (self.points, self.wedges))
+        if self.known_volumes is not None:
+            volumes = np.asarray(self.known_volumes, dtype=np.float64)
+            if volumes.shape != (self.n_cells,):
+                raise ValueError(f"known volumes of shape {volumes.shape}; expected ({self.n_cells},), one per wedge")
+            volumes.setflags(write=False)
+            object.__setattr__(self, "known_volumes", volumes)
+        if self.known_topology is not None:
+            _check_topology(self.known_topology, self.n_cells)
 
     @property
     def n_points(self) -> int:
@@ -104,38 +132,15 @@ class VolumeMesh:
         tris, quads = self.face_nodes(name)
         return np.unique(np.concatenate([tris.ravel(), quads.ravel()]))
 
-    def seed(self, topology=None, volumes: np.ndarray | None = None) -> "VolumeMesh":
-        """Hand the mesh what its builder already knows, so it is not computed again.
-
-        Parameters
-        ----------
-        topology : FaceTopology, optional
-            The mesh's faces (e.g. from :func:`mesher.extrude.column_face_topology`).
-        volumes : (k,) float64, optional
-            Exact wedge volumes (mm^3).
-
-        Returns
-        -------
-        VolumeMesh
-            This mesh.
-        """
-        if topology is not None:
-            self.__dict__["topology"] = topology
-        if volumes is not None:
-            volumes = np.asarray(volumes, dtype=np.float64)
-            if volumes.shape != (self.n_cells,):
-                raise ValueError(f"volumes of shape {volumes.shape}; expected ({self.n_cells},)")
-            volumes.setflags(write=False)
-            self.__dict__["_volumes"] = volumes
-        return self
-
     def cell_volumes(self) -> np.ndarray:
         """(k,) float64: exact volume of each wedge (mm^3), computed once."""
         return self._volumes
 
     @functools.cached_property
     def topology(self):
-        """FaceTopology of the wedges, computed once (the mesher seeds it from its structure)."""
+        """FaceTopology of the wedges: ``known_topology``, or found from the wedges once."""
+        if self.known_topology is not None:
+            return self.known_topology
         from .topology import face_topology
 
         return face_topology(self.wedges)
@@ -149,9 +154,26 @@ class VolumeMesh:
 
     @functools.cached_property
     def _volumes(self) -> np.ndarray:
+        if self.known_volumes is not None:
+            return self.known_volumes
         volumes = wedge_volumes(self.points, self.wedges)
         volumes.setflags(write=False)
         return volumes
+
+
+def _check_topology(topology, n_cells: int) -> None:
+    """Raise unless a FaceTopology has each wedge's two triangles and three quads, and no other cells.
+
+    Every face counts once per cell it bounds (its owner, and its neighbour
+    when inside), so the triangles must count ``2 k`` and the quads ``3 k``.
+    """
+    for kind, owner, neighbour, per_cell in (("triangle", topology.tri_owner, topology.tri_neighbour, 2),
+                                              ("quad", topology.quad_owner, topology.quad_neighbour, 3)):
+        uses = len(owner) + int(np.count_nonzero(neighbour >= 0))
+        top = max(int(owner.max(initial=-1)), int(neighbour.max(initial=-1)))
+        if uses != per_cell * n_cells or top >= n_cells:
+            raise ValueError(f"known topology has {uses} {kind} face uses over cells up to {top}; expected "
+                             f"{per_cell * n_cells} over {n_cells} wedges")
 
 
 def faces_to_nodes(wedges: np.ndarray, cell_faces: np.ndarray) -> list[np.ndarray]:

@@ -478,6 +478,7 @@ def test_gui_export_writes_the_command_lines_fluent_file(tmp_path):
 
 def test_gui_export_of_some_sets_keeps_the_seeded_topology(tmp_path):
     from app.backend import MesherBackend, with_face_sets
+    from mesher.volume import VolumeMesh
 
     from mesher.export import write_mesh
     from mesher.pipeline import MeshSettings, mesh_two_surfaces
@@ -492,7 +493,13 @@ def test_gui_export_of_some_sets_keeps_the_seeded_topology(tmp_path):
     MesherBackend().export(mesh, tmp_path / "gui.msh", "fluent", ["surface1", "surface2"])
     write_mesh(subset, tmp_path / "expected.msh", "fluent")
     assert_same_bytes(tmp_path / "gui.msh", tmp_path / "expected.msh")
+    # Any copy with other face sets keeps the known topology (VolumeMesh.known_topology) ...
     plain = dataclasses.replace(mesh, face_sets=subset.face_sets, face_set_kinds=subset.face_set_kinds)
-    write_mesh(plain, tmp_path / "recomputed.msh", "fluent")
+    write_mesh(plain, tmp_path / "copy.msh", "fluent")
+    assert_same_bytes(tmp_path / "copy.msh", tmp_path / "gui.msh")
+    # ... and a mesh that never knew it numbers the faces otherwise: the test tells them apart.
+    fresh = VolumeMesh(mesh.points, mesh.wedges, mesh.cell_zone, mesh.cell_layer, mesh.cell_column, mesh.zone_names,
+                       subset.face_sets, subset.face_set_kinds)
+    write_mesh(fresh, tmp_path / "recomputed.msh", "fluent")
     assert (tmp_path / "recomputed.msh").read_bytes() != (tmp_path / "gui.msh").read_bytes(), \
-        "a recomputed topology numbers the faces like the seeded one; this test no longer tells them apart"
+        "a recomputed topology numbers the faces like the structured one; this test no longer tells them apart"

@@ -77,3 +77,25 @@ def test_direction_field_is_validated():
         ColumnLayout(layout.nodes, layout.xy, layout.triangles, layout.levels, np.tile([1.0, 0.0, 0.0], (len(layout.xy), 1)))
     with pytest.raises(ValueError, match="expected"):
         ColumnLayout(layout.nodes, layout.xy[:-1], layout.triangles, layout.levels)
+
+
+def test_volume_mesh_keeps_what_its_builder_knew_only_for_the_same_wedges():
+    """The structured topology and exact volumes ride along a copy with other face sets,
+    and are dropped by a copy with other wedges (so an inverted wedge is never hidden)."""
+    import dataclasses
+
+    from mesher.errors import ExportError
+    from mesher.pipeline import MeshSettings, mesh_two_surfaces
+    from synthetic import inverted, plane_surface
+
+    mesh = mesh_two_surfaces(plane_surface(0.0), plane_surface(5.0), MeshSettings(grid_mm=10.0)).mesh
+    assert mesh.known_topology is not None and mesh.known_volumes is not None
+    fewer_sets = dataclasses.replace(mesh, face_sets={})
+    assert fewer_sets.topology is mesh.topology and fewer_sets.cell_volumes() is mesh.cell_volumes()
+    bad = inverted(mesh)
+    assert bad.known_topology is None and bad.known_volumes is None
+    with pytest.raises(ExportError, match="non-positive volume"):
+        check_exportable(bad)
+    with pytest.raises(ValueError, match="expected"):
+        VolumeMesh(mesh.points, mesh.wedges[:-1], mesh.cell_zone[:-1], mesh.cell_layer[:-1], mesh.cell_column[:-1],
+                   known_topology=mesh.topology)
