@@ -85,23 +85,31 @@ class Panel:
     """
 
     def __init__(self, em: float, window, controller):
-        c = controller
-        w = window
+        self.em = em
         m = 0.4 * em
         self.root = gui.ScrollableVert(0.25 * em, gui.Margins(m, m, m, m))
         #: The collapsable sections by title's first word ("File", "Surfaces", ...).
         self.sections: dict = {}
+        for build in (self._file_section, self._surfaces_section, self._landmarks_section,
+                      self._history_section, self._mesh_section):
+            self._add_section(build(window, controller))
 
-        # --- file ---------------------------------------------------------
-        box = gui.CollapsableVert("File", 0.2 * em, gui.Margins(m, 0, 0, 0))
+    def _section(self, title: str):
+        m = 0.4 * self.em
+        return gui.CollapsableVert(title, 0.2 * self.em, gui.Margins(m, 0, 0, 0))
+
+    def _file_section(self, w, c):
+        """Open a surface or a session, save the session, export the mesh."""
+        box = self._section("File")
         box.add_child(_row(_button("Open surface...", w.dialog_open_surface),
                            _button("Open session...", w.dialog_open_session)))
         box.add_child(_row(_button("Save session...", w.dialog_save_session),
                            _button("Export mesh...", w.dialog_export)))
-        self._add_section(box)
+        return box
 
-        # --- surfaces -------------------------------------------------------
-        box = gui.CollapsableVert("Surfaces and frame", 0.2 * em, gui.Margins(m, 0, 0, 0))
+    def _surfaces_section(self, w, c):
+        """Each surface's name, counts, visibility and opacity; the frame and how to set it."""
+        box = self._section("Surfaces and frame")
         # Closed at start so that Generate stays in view on a 900-pixel window.
         box.set_is_open(False)
         self.surface_rows = {}
@@ -127,10 +135,12 @@ class Panel:
         self.pick_frame = _button("Pick nose tip", w.start_frame_pick)
         box.add_child(_row(gui.Label("frame:"), _button("PCA", c.frame_by_pca), self.pick_frame,
                            _button("Reset", c.reset_frame)))
-        self._add_section(box)
+        return box
 
-        # --- mode and landmarks ------------------------------------------------
-        box = gui.CollapsableVert("Landmarks", 0.2 * em, gui.Margins(m, 0, 0, 0))
+    def _landmarks_section(self, w, c):
+        """The mode, the depth table, the landmark list, its depth, landmark
+        files and the virtual surface's thickness."""
+        box = self._section("Landmarks")
         self.mode = gui.Combobox()
         for mode in MODES:
             self.mode.add_item(MODE_LABELS[mode])
@@ -159,22 +169,25 @@ class Panel:
                            _button("Export landmarks...", w.dialog_export_landmarks)))
         self.virtual_info = gui.Label("")
         box.add_child(self.virtual_info)
-        self.thickness_legend = Legend(em)
+        self.thickness_legend = Legend(self.em)
         box.add_child(self.thickness_legend.widget)
-        self._add_section(box)
+        return box
 
-        # --- history -------------------------------------------------------------
-        box = gui.CollapsableVert("History (Ctrl+Z / Ctrl+Y)", 0.2 * em, gui.Margins(m, 0, 0, 0))
+    def _history_section(self, w, c):
+        """Undo, redo and the list of steps."""
+        box = self._section("History (Ctrl+Z / Ctrl+Y)")
         self.undo = _button("Undo", c.undo)
         self.redo = _button("Redo", c.redo)
         box.add_child(_row(self.undo, self.redo))
         self.history = gui.ListView()
         self.history.set_max_visible_items(5)
         box.add_child(self.history)
-        self._add_section(box)
+        return box
 
-        # --- mesh ------------------------------------------------------------------
-        box = gui.CollapsableVert("Mesh", 0.2 * em, gui.Margins(m, 0, 0, 0))
+    def _mesh_section(self, w, c):
+        """Generate and Cancel, the settings of every mode (the others' hidden),
+        progress, status, the cut, the colour, the legend and the report."""
+        box = self._section("Mesh")
         # Generate first: it stays in view however many settings rows follow.
         self.generate = _button("Generate mesh", c.generate)
         self.cancel = _button("Cancel", c.cancel)
@@ -204,12 +217,12 @@ class Panel:
         self.colour.set_on_selection_changed(lambda text, i: c.set_colour_by(text))
         self.worst = _button("Show worst cells", w.jump_to_worst)
         box.add_child(_row(gui.Label("colour by"), self.colour, self.worst))
-        self.mesh_legend = Legend(em)
+        self.mesh_legend = Legend(self.em)
         box.add_child(self.mesh_legend.widget)
         self.report = gui.Label("")
-        self.report.font_id = window.mono_font
+        self.report.font_id = w.mono_font
         box.add_child(self.report)
-        self._add_section(box)
+        return box
 
     def _add_section(self, box) -> None:
         self.sections[box.get_text().split()[0]] = box
