@@ -160,3 +160,17 @@ def test_gui_backend_and_pentamesh_run_write_identical_files(sessions, tmp_path,
         assert gui_file.read_bytes() == cli_file.read_bytes(), fmt
         compared += 1
     assert compared == len(FORMATS) >= 10
+
+
+def test_cfd_session_rebuilds_the_same_file(tmp_path):
+    """``pentamesh cfd --session`` saves the CFD case (its settings, frame and inputs); ``pentamesh run`` rebuilds it."""
+    data = shared_data_path()
+    head, mask = data / "headforms" / "niosh_medium_20k.stl", data / "respirators" / "invert_m_on_niosh_medium.stl"
+    first, again = tmp_path / "cfd.vtu", tmp_path / "again.vtu"
+    assert main(["cfd", str(head), str(mask), "-o", str(first), "--grid", "16", "--refine", "8", "--gap-layers", "3",
+                 "--session", str(tmp_path / "cfd.json")]) == 0
+    session = load_session(tmp_path / "cfd.json")
+    assert session.mode == "cfd" and [i["role"] for i in session.inputs] == ["head", "respirator"]
+    assert session_settings("cfd", session.settings, session.frame) == CfdSettings(grid_mm=16.0, refine_mm=8.0, gap_layers=3)
+    assert main(["run", str(tmp_path / "cfd.json"), "-o", str(again)]) == 0
+    assert first.read_bytes() == again.read_bytes()
