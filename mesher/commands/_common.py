@@ -63,6 +63,29 @@ def smoothing_from_args(args, default):
     return dataclasses.replace(default, **changes) if changes else None
 
 
+def layer_changes(cls, args, flagged) -> dict:
+    """Field changes of a MeshSettings-like type: its own flags, the layer rule and the smoothing given.
+
+    Parameters
+    ----------
+    cls : type
+        MeshSettings or TissueSettings.
+    args : argparse.Namespace
+    flagged : sequence of str
+        The fields with a flag of their own (:func:`mesher.commands._settings_args.add_settings_arguments`).
+    """
+    from ._settings_args import changes_from_args
+
+    changes = changes_from_args(cls, args, flagged)
+    layers = layers_from_args(args)
+    if layers is not None:
+        changes["layers"] = layers
+    smoothing = smoothing_from_args(args, cls().smoothing)
+    if smoothing is not None:
+        changes["smoothing"] = smoothing
+    return changes
+
+
 def parse_vector(text: str):
     """Three comma-separated numbers, e.g. ``0,0,1``."""
     import numpy as np

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 from ._common import (add_frame_arguments, add_layer_arguments, add_output_arguments, add_smoothing_arguments,
-                      check_output_target, export_with_report, frame_from_args, layers_from_args,
-                      smoothing_from_args)
-from ._settings_args import add_settings_arguments, changes_from_args
+                      check_output_target, export_with_report, frame_from_args, layer_changes)
+from ._settings_args import add_settings_arguments
 
 NAME = "mesh"
 HELP = "mesh the volume between two surfaces with layers of wedges"
@@ -37,18 +36,11 @@ def add_arguments(parser) -> None:
                       help=f"names of the boundary sets on the two surfaces (default {' '.join(MeshSettings().surface_names)})")
 
 
-def settings_from_args(args, cls=None, flagged=FLAGGED):
-    """The settings the flags ask for: the type's defaults with every given flag applied."""
+def settings_from_args(args):
+    """MeshSettings: the defaults with every given flag applied."""
     from ..settings import MeshSettings
 
-    cls = cls or MeshSettings
-    changes = changes_from_args(cls, args, flagged)
-    layers = layers_from_args(args)
-    if layers is not None:
-        changes["layers"] = layers
-    smoothing = smoothing_from_args(args, cls().smoothing)
-    if smoothing is not None:
-        changes["smoothing"] = smoothing
+    changes = layer_changes(MeshSettings, args, FLAGGED)
     frame = frame_from_args(args)
     if frame is not None:
         changes["frame"] = frame
@@ -56,7 +48,7 @@ def settings_from_args(args, cls=None, flagged=FLAGGED):
         changes["surface_names"] = tuple(args.names)
     if getattr(args, "no_wall_cap", False):
         changes["wall_layer_cells"] = None
-    return cls(**changes)
+    return MeshSettings(**changes)
 
 
 def run(args) -> int:

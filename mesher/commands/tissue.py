@@ -46,17 +46,9 @@ def add_arguments(parser) -> None:
 def settings_from_args(args):
     """TissueSettings: the defaults with every given flag applied."""
     from ..settings import TissueSettings
-    from ._common import layers_from_args, smoothing_from_args
-    from ._settings_args import changes_from_args
+    from ._common import layer_changes
 
-    changes = changes_from_args(TissueSettings, args, FLAGGED)
-    layers = layers_from_args(args)
-    if layers is not None:
-        changes["layers"] = layers
-    smoothing = smoothing_from_args(args, TissueSettings().smoothing)
-    if smoothing is not None:
-        changes["smoothing"] = smoothing
-    return TissueSettings(**changes)
+    return TissueSettings(**layer_changes(TissueSettings, args, FLAGGED))
 
 
 def run(args) -> int:
