@@ -1,16 +1,21 @@
-"""The side panel: widgets and layout only; every callback goes to the controller."""
+"""The side panel: widgets and layout only; every callback goes to the
+controller, and :meth:`Panel.sync` fills the widgets from the state."""
 
 from __future__ import annotations
 
+import numpy as np
 import open3d.visualization.gui as gui
 
 from mesher.levels import UniformCount, UniformSpacing
 
 from ..state import MODE_LABELS, MODES, setting_fields
 from .legend import Legend
+from .report import mesh_report_lines, quality_table
 
 TABLES = ("ttable2023", "rhine1983")
 COLOUR_BASE = ("layer", "zone")
+#: Shown (and the mesh dimmed) when the mesh no longer matches the inputs.
+STALE_TEXT = "Mesh is out of date (inputs changed): Generate again"
 
 
 def _button(text, on_click):
@@ -73,7 +78,8 @@ def _setting_row(item, c):
 
 
 class Panel:
-    """All widgets of the side panel, built once; :meth:`MainWindow.sync` fills them.
+    """All widgets of the side panel, built once, one section at a time;
+    :meth:`sync` (called by :meth:`MainWindow.sync`) fills them.
 
     Parameters
     ----------
@@ -90,6 +96,7 @@ class Panel:
         self.root = gui.ScrollableVert(0.25 * em, gui.Margins(m, m, m, m))
         #: The collapsable sections by title's first word ("File", "Surfaces", ...).
         self.sections: dict = {}
+        self._items: dict = {}  # the list views' items as last set
         for build in (self._file_section, self._surfaces_section, self._landmarks_section,
                       self._history_section, self._mesh_section):
             self._add_section(build(window, controller))
@@ -227,3 +234,125 @@ class Panel:
     def _add_section(self, box) -> None:
         self.sections[box.get_text().split()[0]] = box
         self.root.add_child(box)
+
+    # --- filling the widgets from the state ---------------------------------------
+    def sync(self, state, frame_pick: bool = False, worst_available: bool = False) -> None:
+        """Push ``state`` into every widget.
+
+        Parameters
+        ----------
+        state : AppState
+        frame_pick : bool
+            The next click places the frame (the frame line says so).
+        worst_available : bool
+            The report has a metric for "Show worst cells".
+        """
+        self._sync_surfaces(state, frame_pick)
+        self._sync_landmarks(state)
+        self._sync_history(state)
+        self._sync_settings(state.document)
+        self._sync_mesh(state, worst_available)
+
+    def _set_items(self, key: str, view, items: list) -> bool:
+        """Give the list ``view`` its ``items`` when they changed (True then)."""
+        if self._items.get(key) == items:
+            return False
+        self._items[key] = items
+        view.set_items(items)
+        return True
+
+    def _sync_surfaces(self, state, frame_pick: bool) -> None:
+        for role, (info, visible, opacity) in self.surface_rows.items():
+            slot = state.surfaces.get(role)
+            if slot is None:
+                info.text = f"{role}: none"
+                continue
+            s = slot.surface
+            info.text = (f"{role}: {s.name}  {s.n_points} verts, {s.n_triangles} tris, "
+                         f"{s.units}, {s.size_mm:.0f} mm")
+            visible.checked = slot.visible
+        f = state.document.frame
+        self.frame_info.text = (f"frame: {f.how}, z = ({f.rotation[2][0]:.2f}, {f.rotation[2][1]:.2f}, "
+                                f"{f.rotation[2][2]:.2f})" + ("  - click the nose tip" if frame_pick else ""))
+        self.show_frame.checked = state.show_frame
+
+    def _sync_landmarks(self, state) -> None:
+        doc = state.document
+        self.mode.selected_index = MODES.index(doc.mode)
+        if doc.settings.table in TABLES:
+            self.table.selected_index = TABLES.index(doc.settings.table)
+        items = [f"{'[x]' if lm.placed else '[ ]'} {lm.name}  {lm.depth_mm:.1f} mm  ({lm.source})"
+                 for lm in doc.landmarks]
+        self._set_items("landmarks", self.landmarks, items)
+        if doc.landmarks:
+            self.landmarks.selected_index = state.selected
+        lm = state.selected_landmark()
+        if lm is not None:
+            self.depth.set_value(lm.depth_mm)
+        placed = len(state.placed_landmarks())
+        text = state.virtual_message
+        if state.virtual is not None:
+            t = np.asarray(state.virtual.thickness_mm, float)
+            text = f"virtual surface from {placed} landmarks: {np.nanmin(t):.1f} to {np.nanmax(t):.1f} mm"
+            warnings = list(getattr(state.virtual, "warnings", ()) or ())
+            if warnings:
+                # One line of it; the whole text is in the tooltip.
+                text += "\n" + str(warnings[0])[:70] + ("..." if len(str(warnings[0])) > 70 else "")
+                self.virtual_info.tooltip = "\n".join(map(str, warnings))
+        self.virtual_info.text = text
+
+    def _sync_history(self, state) -> None:
+        self.undo.enabled, self.redo.enabled = state.can_undo(), state.can_redo()
+        if self._set_items("history", self.history, state.history_labels()):
+            self.history.selected_index = state.position
+
+    def _sync_settings(self, doc) -> None:
+        """The settings rows of the document's mode, with its values; the other mode's rows hidden."""
+        settings = doc.settings.for_mode(doc.mode)
+        for name, (item, row, widgets) in self.settings.items():
+            row.visible = doc.mode in item.modes
+            if not row.visible:
+                continue
+            value = getattr(settings, name)
+            if item.kind == "choice":
+                widgets[0].selected_index = item.choices.index(value)
+            elif item.kind == "layers":
+                spacing = isinstance(value, UniformSpacing)
+                widgets[0].selected_index = LAYER_RULES.index("spacing (mm)") if spacing else 0
+                widgets[1].set_value(value.spacing_mm if spacing else float(getattr(value, "n", 5)))
+            elif item.kind == "smoothing":
+                widgets[0].int_value = value.iterations
+            else:
+                widgets[0].set_value(float(value))
+
+    def _sync_mesh(self, state, worst_available: bool) -> None:
+        busy = state.job is not None
+        self.generate.enabled = not busy
+        self.cancel.enabled = busy and not state.job.cancel_requested
+        self.progress.value = state.job.fraction if busy else (1.0 if state.mesh_result is not None else 0.0)
+        self.status.text = (f"{state.job.stage} {100 * state.job.fraction:.0f}%" if busy else state.status)
+        names = list(COLOUR_BASE) + sorted(state.quality_metrics)
+        if names != self.colour_items:
+            self.colour.clear_items()
+            for n in names:
+                self.colour.add_item(n)
+            self.colour_items = names
+        if state.colour_by in self.colour_items:
+            self.colour.selected_index = self.colour_items.index(state.colour_by)
+        self.cut.double_value = state.cut_fraction
+        self.worst.enabled = worst_available and not busy
+        self.stale.text = STALE_TEXT if state.mesh_stale else ""
+        self.stale.visible = state.mesh_stale
+        self.report.text = report_text(state)
+
+
+def report_text(state) -> str:
+    """The mesh's counts and the quality report's table for the panel."""
+    if state.mesh_result is None:
+        return ""
+    mesh = state.mesh_result.mesh
+    head = "\n".join([f"{mesh.n_cells} wedges, {mesh.n_points} nodes, face sets: {', '.join(mesh.face_sets)}",
+                      *mesh_report_lines(state.mesh_result.report)])
+    if not state.quality_report:
+        return head
+    return head + "\n" + quality_table(state.quality_report, state.document.mode)

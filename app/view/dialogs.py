@@ -1,0 +1,140 @@
+"""The main window's dialogs: open and save files, export the mesh (format,
+file name, face sets) and offer to restore an earlier run's autosave. Each
+hands what the user chose to the controller."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import open3d.visualization.gui as gui
+
+
+class Dialogs:
+    """Dialogs of :class:`~app.view.window.MainWindow`.
+
+    Uses the window's ``window`` (the gui.Window), ``em``, ``controller``,
+    ``show_error`` and ``sync``.
+    """
+
+    def _file_dialog(self, mode, title, filters, on_done, path=None):
+        dlg = gui.FileDialog(mode, title, self.window.theme)
+        for ext, text in filters:
+            dlg.add_filter(ext, text)
+        if path:
+            dlg.set_path(str(path))
+        dlg.set_on_cancel(self.window.close_dialog)
+
+        def done(chosen):
+            self.window.close_dialog()
+            on_done(chosen)
+
+        dlg.set_on_done(done)
+        self.window.show_dialog(dlg)
+
+    def dialog_open_surface(self) -> None:
+        # No drag and drop: Open3D 0.20's Python gui.Window does not expose the
+        # C++ Window::OnDragDropped (only O3DVisualizer, a window of its own,
+        # handles drops), so files are opened here or on the command line.
+        self._file_dialog(gui.FileDialog.OPEN, "Open surface",
+                          [(".stl .obj .ply .off .vtk .vtu", "Surfaces"), ("", "All files")],
+                          lambda p: self.controller.open_surface(p))
+
+    def dialog_open_session(self) -> None:
+        self._file_dialog(gui.FileDialog.OPEN, "Open session", [(".json", "Sessions")],
+                          self.controller.open_session)
+
+    def dialog_save_session(self) -> None:
+        self._file_dialog(gui.FileDialog.SAVE, "Save session", [(".json", "Sessions")],
+                          self.controller.save_session, self.controller.state.session_path)
+
+    def dialog_import_landmarks(self) -> None:
+        self._file_dialog(gui.FileDialog.OPEN, "Import landmarks",
+                          [(".csv .json .fcsv .pp", "Landmark files"), ("", "All files")],
+                          self.controller.import_landmarks)
+
+    def dialog_export_landmarks(self) -> None:
+        self._file_dialog(gui.FileDialog.SAVE, "Export landmarks",
+                          [(".csv", "CSV"), (".json", "JSON"), (".mrk.json", "3D Slicer"), (".pp", "MeshLab")],
+                          self.controller.export_landmarks)
+
+    def dialog_export(self) -> None:
+        """Format, file name and face sets, then the controller writes the mesh."""
+        state = self.controller.state
+        if state.mesh_result is None:
+            self.show_error("Export", "No mesh yet: press Generate mesh first.")
+            return
+        em = self.em
+        formats = self.controller.backend.export_formats()
+        dlg = gui.Dialog("Export mesh")
+        box = gui.Vert(0.4 * em, gui.Margins(em, em, em, em))
+        box.add_child(gui.Label("Export mesh"))
+        combo = gui.Combobox()
+        for name, description, _ in formats:
+            combo.add_item(name)
+        box.add_child(gui.Horiz(0.3 * em))
+        box.add_child(combo)
+        name_edit = gui.TextEdit()
+        default = Path.cwd() / ("mesh" + (formats[0][2][0] if formats else ".msh"))
+        name_edit.text_value = str(default)
+        box.add_child(gui.Label("file name"))
+        box.add_child(name_edit)
+
+        def on_format(text, i):
+            stem = Path(name_edit.text_value).with_suffix("")
+            if stem.suffix == ".mrk":
+                stem = stem.with_suffix("")
+            name_edit.text_value = str(stem) + formats[i][2][0]
+
+        combo.set_on_selection_changed(on_format)
+        box.add_child(gui.Label("sets to include"))
+        checks = {}
+        for set_name in state.mesh_result.mesh.face_sets:
+            cb = gui.Checkbox(set_name)
+            cb.checked = True
+            checks[set_name] = cb
+            box.add_child(cb)
+        row = gui.Horiz(0.4 * em)
+        ok, cancel = gui.Button("Export"), gui.Button("Cancel")
+
+        def do_export():
+            self.window.close_dialog()
+            fmt = formats[combo.selected_index][0] if formats else None
+            self.controller.export(name_edit.text_value, fmt, [n for n, cb in checks.items() if cb.checked])
+
+        ok.set_on_clicked(do_export)
+        cancel.set_on_clicked(self.window.close_dialog)
+        row.add_stretch()
+        row.add_child(ok)
+        row.add_child(cancel)
+        box.add_child(row)
+        dlg.add_child(box)
+        self.window.show_dialog(dlg)
+
+    def ask_restore(self, data: dict) -> None:
+        """Offer to bring back the autosave of an earlier run."""
+        em = self.em
+        placed = sum(1 for lm in data.get("landmarks", []) if lm.get("triangle", -1) >= 0)
+        dlg = gui.Dialog("Restore")
+        box = gui.Vert(0.5 * em, gui.Margins(em, em, em, em))
+        box.add_child(gui.Label(f"An earlier run left unsaved work ({placed} landmarks placed).\nRestore it?"))
+        row = gui.Horiz(0.4 * em)
+        yes, no = gui.Button("Restore"), gui.Button("Discard")
+
+        def restore():
+            self.window.close_dialog()
+            self.controller.restore_autosave(data)
+            self._camera_set = False
+            self.sync(self.controller.state)
+
+        def discard():
+            self.window.close_dialog()
+            self.controller.clear_autosave()
+
+        yes.set_on_clicked(restore)
+        no.set_on_clicked(discard)
+        row.add_stretch()
+        row.add_child(yes)
+        row.add_child(no)
+        box.add_child(row)
+        dlg.add_child(box)
+        self.window.show_dialog(dlg)

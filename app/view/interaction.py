@@ -1,0 +1,152 @@
+"""Mouse and keys of the main window: picking on the face, dragging a
+landmark, placing the frame at the nose tip, the undo and save shortcuts.
+
+The pick itself is math (:mod:`app.picking`): a ray from the camera's view
+and projection matrices, cast against the face.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d.visualization.gui as gui
+
+from ..picking import SurfacePicker, nearest_on_screen, project_points, view_direction
+from . import geometry as geo
+from .scene import UNLIT, material
+
+#: A press and release closer than this (px) is a click, not a rotation.
+CLICK_SLOP_PX = 4
+#: A press this close (px) to a placed landmark in pick mode drags it.
+DRAG_RADIUS_PX = 10
+
+
+class PointerInput:
+    """Mouse and key handlers of :class:`~app.view.window.MainWindow`.
+
+    Uses the window's ``controller``, ``scene`` (the gui.SceneWidget),
+    ``drawing`` (:class:`~app.view.scene.SceneDrawing`), ``sync`` and
+    ``dialog_save_session``; :meth:`_init_pointer` sets up its own attributes.
+    """
+
+    def _init_pointer(self) -> None:
+        self._pickers: dict = {}
+        self._press = None
+        self._drag = None  # (landmark index, last Hit or None) while dragging
+        self._ctrl = self._shift = False
+        self.frame_pick = False
+
+    def set_pick_mode(self, on: bool) -> None:
+        self.controller.state.pick_mode = "landmark" if on else "off"
+
+    def start_frame_pick(self) -> None:
+        self.frame_pick = True
+        self.sync(self.controller.state)
+
+    def _picker(self):
+        slot = self.controller.state.face_slot()
+        if slot is None:
+            return None
+        key = id(slot.surface)
+        if key not in self._pickers:
+            self._pickers = {key: SurfacePicker(slot.surface.points, slot.surface.triangles)}
+        return self._pickers[key]
+
+    def pick_at(self, x: float, y: float):
+        """Ray-cast the face at window pixel (x, y); returns a Hit or None."""
+        picker = self._picker()
+        frame = self.scene.frame
+        if picker is None:
+            return None
+        return picker.pick(x - frame.x, y - frame.y, frame.width, frame.height, *self._camera_matrices())
+
+    def _click(self, x: float, y: float) -> None:
+        hit = self.pick_at(x, y)
+        if hit is None:
+            return
+        if self.frame_pick:
+            self.frame_pick = False
+            view = np.asarray(self.scene.scene.camera.get_view_matrix())
+            self.controller.frame_from_pick(hit.point, view_direction(view))
+        elif self.controller.state.document.mode == "landmarks":
+            self.controller.place(hit)
+
+    def _camera_matrices(self):
+        cam = self.scene.scene.camera
+        return np.asarray(cam.get_view_matrix()), np.asarray(cam.get_projection_matrix())
+
+    def landmark_pixels(self) -> dict:
+        """{landmark index: [x, y] window pixel} of the placed landmarks shown."""
+        state = self.controller.state
+        face = state.face_slot()
+        if state.document.mode != "landmarks" or face is None or not face.visible:
+            return {}
+        placed = [(i, lm.point) for i, lm in enumerate(state.landmarks) if lm.placed]
+        if not placed:
+            return {}
+        frame = self.scene.frame
+        px = project_points(np.array([p for _, p in placed]), frame.width, frame.height, *self._camera_matrices())
+        return {i: [float(x + frame.x), float(y + frame.y)] for (i, _), (x, y) in zip(placed, px)}
+
+    def _landmark_under(self, x, y):
+        pixels = self.landmark_pixels()
+        if not pixels:
+            return None
+        keys = list(pixels)
+        j = nearest_on_screen(np.array([pixels[k] for k in keys]), x, y, DRAG_RADIUS_PX)
+        return None if j is None else keys[j]
+
+    def _on_mouse(self, event):
+        left = event.is_button_down(gui.MouseButton.LEFT)
+        consumed = gui.Widget.EventCallbackResult.CONSUMED
+        state = self.controller.state
+        if event.type == gui.MouseEvent.Type.BUTTON_DOWN and left:
+            if event.is_modifier_down(gui.KeyModifier.CTRL):
+                self._click(event.x, event.y)
+                return consumed
+            picking = self.frame_pick or state.pick_mode == "landmark"
+            under = self._landmark_under(event.x, event.y) if picking and not self.frame_pick else None
+            if under is not None:
+                # Drag the landmark instead of turning the camera.
+                self._drag = (under, None)
+                self.controller.select(under)
+                return consumed
+            self._press = (event.x, event.y) if picking else None
+        elif event.type == gui.MouseEvent.Type.DRAG and self._drag is not None:
+            hit = self.pick_at(event.x, event.y)
+            if hit is not None:
+                self._drag = (self._drag[0], hit)
+                face = state.face_slot().surface
+                marker = geo.markers(hit.point[None], 0.012 * face.size_mm, np.array([[0.2, 0.9, 1.0]]))
+                self.drawing.put("drag", marker, material(UNLIT))
+                self.scene.force_redraw()
+            return consumed
+        elif event.type == gui.MouseEvent.Type.BUTTON_UP and self._drag is not None:
+            index, hit = self._drag
+            self._drag = None
+            self.drawing.put("drag", None, None)
+            if hit is not None:
+                self.controller.move_landmark(index, hit)  # one undo step per drag
+            return consumed
+        elif event.type == gui.MouseEvent.Type.BUTTON_UP and self._press is not None:
+            x0, y0 = self._press
+            self._press = None
+            if abs(event.x - x0) <= CLICK_SLOP_PX and abs(event.y - y0) <= CLICK_SLOP_PX:
+                self._click(event.x, event.y)
+        return gui.Widget.EventCallbackResult.IGNORED
+
+    def _on_key(self, event):
+        down = event.type == gui.KeyEvent.Type.DOWN
+        if event.key in (gui.KeyName.LEFT_CONTROL, gui.KeyName.RIGHT_CONTROL):
+            self._ctrl = down
+        elif event.key in (gui.KeyName.LEFT_SHIFT, gui.KeyName.RIGHT_SHIFT):
+            self._shift = down
+        elif down and self._ctrl and event.key == gui.KeyName.Z:
+            (self.controller.redo if self._shift else self.controller.undo)()
+            return True
+        elif down and self._ctrl and event.key == gui.KeyName.Y:
+            self.controller.redo()
+            return True
+        elif down and self._ctrl and event.key == gui.KeyName.S:
+            self.dialog_save_session()
+            return True
+        return False
