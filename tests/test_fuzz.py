@@ -1,6 +1,6 @@
 """Fuzzing the readers and writers pentamesh wrote itself (issue 7, part 5), with hypothesis.
 
-Readers - landmark files (mesher/landmark_io.py, four formats), sessions
+Readers - landmark files (mesher/landmark_io/, four formats), sessions
 (mesher/session.py), depth tables (mesher/depth_tables.py) - get random and
 mutated bytes and structurally mutated JSON: only MesherError subclasses may
 escape, and every call is bounded by an alarm.

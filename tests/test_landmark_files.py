@@ -22,7 +22,8 @@ from conftest import shared_data_path
 from mesher.cli import main
 from mesher.depth_tables import load_table
 from mesher.errors import InputFileError, SurfaceError
-from mesher.landmark_io import LandmarkFileWarning, read_landmark_records, read_landmarks, write_landmarks
+from mesher.landmark_io import read_landmark_records, read_landmarks, write_landmarks
+from mesher.landmark_io.records import LandmarkFileWarning
 from mesher.landmarks import LandmarkSet, drop_onto_surface, landmark_on_surface, snap_to_surface
 from mesher.surface import read_surface
 from mesher.tolerances import LANDMARK_SNAP_MM
