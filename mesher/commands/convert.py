@@ -1,18 +1,21 @@
 """``pentamesh convert IN OUT [--format F] [--force]``: rewrite a wedge mesh in another format.
 
-The input is anything meshio reads that holds 6-node wedges. Zones and face sets
-are recovered where the file has them:
+The input is anything meshio reads that holds 6-node wedges, or a Fluent
+``.msh`` (ASCII, as pentamesh writes it; :mod:`mesher.fluent_reader`). Zones
+and face sets are recovered where the file has them:
 
 - Gmsh physical groups: a physical volume is a zone, a physical surface (its
   triangles and quads) a face set, both named from ``$PhysicalNames``;
-- cell data ``zone``, ``layer`` and ``column`` (pentamesh's own VTU).
+- cell data ``zone``, ``layer`` and ``column`` (pentamesh's own VTU);
+- Fluent cell zones and boundary / interface face zones, with their names.
 
 Face-set kinds (used by Fluent's boundary types): a set of interior faces is an
 ``"interface"``, ``lateral`` is a ``"patch"`` (as pentamesh names it), any
 other boundary set a ``"wall"``.
 
-If every wedge is inside out (a file in the other wedge convention, e.g. a VTU
-written for VTK 9.6 or older), the wedges are reordered and a note is printed;
+If every wedge is inside out (a file in the other wedge convention, e.g. a
+``vtu-linear`` file in VTK 9.7's order, which meshio reads in the old one), the
+wedges are reordered and a note is printed;
 if only some are, the mesh is written only with ``--force``.
 """
 
@@ -37,14 +40,19 @@ def add_arguments(parser) -> None:
     from ..export import FORMATS, _load_all
 
     _load_all()
-    parser.add_argument("input", metavar="IN", help="volume mesh with wedges (any format meshio reads)")
+    parser.add_argument("input", metavar="IN",
+                        help="volume mesh with wedges (any format meshio reads, or a Fluent .msh)")
     parser.add_argument("output", metavar="OUT", help="file to write; the extension picks the format")
     parser.add_argument("--format", choices=sorted(FORMATS), help="output format (needed for Fluent .msh)")
     parser.add_argument("--force", action="store_true", help="write even if some wedges have non-positive volume")
 
 
 def read_volume_mesh(path):
-    """Read a wedge mesh with meshio into a :class:`~mesher.volume.VolumeMesh`.
+    """Read a wedge mesh into a :class:`~mesher.volume.VolumeMesh`.
+
+    A ``.msh`` that starts like a Fluent mesh (its first non-blank byte is
+    ``(``, where Gmsh files start with ``$``) goes to
+    :func:`mesher.fluent_reader.read_fluent`; every other file to meshio.
 
     Parameters
     ----------
@@ -54,7 +62,8 @@ def read_volume_mesh(path):
     -------
     mesh : VolumeMesh
     reordered : bool
-        True if every wedge was inside out and was put into Gmsh order.
+        True if every wedge was inside out and was put into Gmsh order (never
+        for Fluent files, whose faces fix each wedge's orientation).
 
     Raises
     ------
@@ -70,6 +79,13 @@ def read_volume_mesh(path):
     path = Path(path)
     if not path.is_file():
         raise InputFileError(f"{path}: no such file")
+    if path.stat().st_size == 0:
+        raise InputFileError(f"{path}: the file is empty; expected a volume mesh")
+    if path.suffix.lower() == ".msh":
+        from ..fluent_reader import looks_like_fluent, read_fluent
+
+        if looks_like_fluent(path):
+            return read_fluent(path), False
     said = io.StringIO()
     try:
         with warnings.catch_warnings(), redirect_stdout(said), redirect_stderr(said):

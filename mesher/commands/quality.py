@@ -1,10 +1,10 @@
 """``pentamesh quality MESH [--json FILE] [--png FILE]``: the quality report of a wedge mesh.
 
-The mesh is anything meshio reads that holds 6-node wedges (read as
-``pentamesh convert`` reads it, so a file in the other wedge node convention
-is put right and said so). Prints a table of the Fluent and Verdict metrics
-with the paper's figures beside them; ``--json`` writes the full report
-(worst cells, histograms), ``--png`` the histograms.
+The mesh is anything meshio reads that holds 6-node wedges, or a Fluent
+``.msh`` (read as ``pentamesh convert`` reads it, so a file in the other wedge
+node convention is put right and said so). Prints a table of the Fluent and
+Verdict metrics with the paper's figures beside them; ``--json`` writes the
+full report (worst cells, histograms), ``--png`` the histograms.
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ ORDER = 30
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("mesh", metavar="MESH", help="volume mesh with wedges (any format meshio reads)")
+    parser.add_argument("mesh", metavar="MESH",
+                        help="volume mesh with wedges (any format meshio reads, or a Fluent .msh)")
     parser.add_argument("--json", metavar="FILE", help="write the full report as JSON")
     parser.add_argument("--png", metavar="FILE", help="write histograms of every metric as a PNG")
 
