@@ -20,14 +20,9 @@ from conftest import shared_data_path
 from mesher.depth_tables import MissingDepthWarning, apply_table, load_table, load_template
 from mesher.errors import InputFileError, ParameterError, SurfaceError
 from mesher.landmark_io import read_landmark_records, read_landmarks, write_landmarks
-from mesher.landmarks import (
-    LandmarkSet,
-    _closest_on_triangles,
-    landmark_on_surface,
-    snap_landmarks,
-    snap_to_surface,
-)
+from mesher.landmarks import LandmarkSet, landmark_on_surface, snap_landmarks
 from mesher.surface import read_surface, surface_from_arrays
+from mesher.surface_points import _closest_on_triangles, snap_to_surface
 
 MEDIAPIPE = {"pronasale": 4, "nasion": 168, "forehead": 10, "menton": 152,
              "cheek R": 205, "cheek L": 425, "side R": 234, "side L": 454}

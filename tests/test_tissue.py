@@ -17,8 +17,9 @@ from mesher.cli import main
 from mesher.depth_tables import load_table
 from mesher.export import write_mesh
 from mesher.landmark_io import write_landmarks
-from mesher.landmarks import LandmarkSet, drop_onto_surface, landmark_on_surface
+from mesher.landmarks import LandmarkSet, landmark_on_surface
 from mesher.surface import read_surface
+from mesher.surface_points import drop_onto_surface
 from mesher.tissue import mesh_tissue, tissue_settings
 
 MEDIAN = {"sg": (0, 60), "g": (0, 40), "n": (0, 25), "rhi": (0, 5), "mp": (0, -45), "pr": (0, -52),

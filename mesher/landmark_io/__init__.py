@@ -39,8 +39,9 @@ import numpy as np
 from ..atomic import atomic_output
 from ..depth_tables import DepthTable, Template, load_template, split_side
 from ..errors import InputFileError, MesherError, ParameterError, SurfaceError
-from ..landmarks import LandmarkSet, point_from_barycentric, snap_landmarks, snap_to_surface
+from ..landmarks import LandmarkSet, snap_landmarks
 from ..surface import Surface
+from ..surface_points import point_from_barycentric, snap_to_surface
 from ..tolerances import LANDMARK_SNAP_MM
 from .csv_table import csv_text, read_csv
 from .meshlab_pp import pp_text, read_pp
