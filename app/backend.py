@@ -46,7 +46,7 @@ class MesherBackend:
 
     def read_surface(self, path, units: str = "mm"):
         """A surface file (its ``source`` is the absolute path, for sessions)."""
-        from mesher.surface import read_surface
+        from mesher.surface_io import read_surface
 
         return read_surface(Path(path).resolve(), units=units)
 

@@ -76,7 +76,7 @@ def run_one(factor: float, export: str, quality: bool) -> dict:
     start = time.perf_counter()
     from mesher.export import write_mesh
     from mesher.stack import mesh_cfd
-    from mesher.surface import read_surfaces
+    from mesher.surface_io import read_surfaces
 
     imports_s = startup + time.perf_counter() - start
     t = time.perf_counter()

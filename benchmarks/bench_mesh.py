@@ -35,7 +35,7 @@ def one_run(grid_mm: float, layers: int, out_dir: str) -> dict:
     from mesher.export import write_mesh
     from mesher.levels import UniformCount
     from mesher.pipeline import MeshSettings, mesh_two_surfaces
-    from mesher.surface import read_surfaces
+    from mesher.surface_io import read_surfaces
 
     imports = startup + time.perf_counter() - start
     t0 = time.perf_counter()

@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .surface import Surface, surface_from_arrays, write_surface
+from .surface import Surface, surface_from_arrays
+from .surface_io import write_surface
 
 
 @dataclass(frozen=True)

@@ -296,7 +296,7 @@ def check_input(item: dict, where: str = "session") -> None:
 
 
 def _read_input(item: dict):
-    from .surface import read_surface
+    from .surface_io import read_surface
 
     return read_surface(item["path"], units=item["units"])
 

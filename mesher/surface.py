@@ -1,42 +1,27 @@
-"""Triangle surfaces: loading, welding, cleaning, validation and units.
+"""Triangle surfaces: the data model, and welding, cleaning, validation and units.
 
 A :class:`Surface` is an immutable pair of arrays, always in millimetres.
-Files are read with meshio (STL ASCII and binary, OBJ, PLY, OFF, VTK, VTU);
-polygons are triangulated, coincident vertices welded, degenerate and duplicate
-triangles dropped, and what was changed is kept in a :class:`CleanupReport`.
+Arrays become a surface through :func:`surface_from_arrays`: coincident
+vertices welded, degenerate and duplicate triangles dropped, and what was
+changed is kept in a :class:`CleanupReport`. Files are read and written by
+:mod:`mesher.surface_io`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-import io
-import os
-import warnings
-from contextlib import redirect_stderr, redirect_stdout
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
-from .errors import InputFileError, SurfaceError
+from .errors import SurfaceError
 from .indexing import unique_rows
 from .orientation import consistent_winding
 from .tolerances import DEGENERATE_AREA_MM2, PLAUSIBLE_SIZE_MM, WELD_TOLERANCE_MM
 
 #: Scale factors from each accepted unit to millimetres.
 UNIT_SCALE_TO_MM = {"mm": 1.0, "cm": 10.0, "m": 1000.0}
-
-#: File endings pentamesh reads surfaces from, and meshio's name for each.
-SURFACE_FORMATS = {
-    ".stl": "stl",
-    ".obj": "obj",
-    ".ply": "ply",
-    ".off": "off",
-    ".vtk": "vtk",
-    ".vtu": "vtu",
-}
-
 
 @dataclass(frozen=True)
 class CleanupReport:
@@ -321,165 +306,3 @@ def clean_surface(points, triangles, name="surface", source=None, units="mm",
         warnings=tuple(notes),
     )
     return Surface(final_points, triangles, name=name, source=source, units=units, cleanup=report)
-
-
-def _triangles_from_cells(cells, where: str) -> tuple[np.ndarray, int]:
-    """Triangulate meshio cell blocks (fan split of quads and polygons)."""
-    parts = []
-    polygons = 0
-    for block in cells:
-        data = np.asarray(block.data)
-        if block.type == "triangle":
-            parts.append(data.reshape(-1, 3))
-        elif block.type == "quad" or block.type.startswith("polygon"):
-            k = data.shape[1] if data.ndim == 2 else 0
-            if k < 3:
-                # e.g. the last face line of a truncated OBJ ("f 34")
-                raise InputFileError(
-                    f"{where}: holds {len(data)} face(s) of {k} vertices; expected faces of 3 or more "
-                    "vertices (is the file truncated?)"
-                )
-            polygons += len(data)
-            fan = np.stack(
-                [np.repeat(data[:, :1], k - 2, axis=1), data[:, 1:-1], data[:, 2:]], axis=2
-            )
-            parts.append(fan.reshape(-1, 3))
-        elif block.type in ("vertex", "line"):
-            continue
-        else:
-            raise InputFileError(
-                f"{where}: holds {block.type} cells; expected a surface of triangles or polygons"
-            )
-    if not parts:
-        raise InputFileError(f"{where}: holds no triangles or polygons; expected a surface")
-    return np.concatenate(parts).astype(np.int64), polygons
-
-
-def _checked_path(path) -> tuple[Path, str]:
-    """The path and its meshio format, or InputFileError naming what is wrong with it."""
-    path = Path(path)
-    where = str(path)
-    if not path.exists():
-        raise InputFileError(f"{where}: no such file")
-    if not path.is_file():
-        raise InputFileError(f"{where}: is not a file")
-    suffix = path.suffix.lower()
-    if suffix not in SURFACE_FORMATS:
-        raise InputFileError(
-            f"{where}: unknown surface format {suffix or '(no extension)'!r}; expected one of "
-            + ", ".join(sorted(SURFACE_FORMATS))
-        )
-    if path.stat().st_size == 0:
-        raise InputFileError(f"{where}: the file is empty; expected a {suffix[1:].upper()} surface")
-    if not os.access(path, os.R_OK):
-        raise InputFileError(f"{where}: permission denied")
-    return path, SURFACE_FORMATS[suffix]
-
-
-def _surface_from_meshio(mesh, path: Path, units: str, name: str | None) -> Surface:
-    where = str(path)
-    triangles, polygons = _triangles_from_cells(mesh.cells, where)
-    points = np.asarray(mesh.points, dtype=np.float64)
-    if points.ndim == 2 and points.shape[1] == 2:
-        points = np.column_stack([points, np.zeros(len(points))])
-    surface = surface_from_arrays(points, triangles, name=name or path.stem, source=where, units=units)
-    if polygons:
-        surface = dataclasses.replace(
-            surface, cleanup=dataclasses.replace(surface.cleanup, triangulated_polygons=polygons)
-        )
-    return surface
-
-
-def read_surface(path, units: str = "mm", name: str | None = None) -> Surface:
-    """Read a surface file into a cleaned :class:`Surface` in mm.
-
-    Parameters
-    ----------
-    path : str or Path
-        An STL (ASCII or binary), OBJ, PLY, OFF, VTK or VTU file.
-    units : {"mm", "cm", "m"}
-        Units of the file's coordinates.
-    name : str, optional
-        Defaults to the file stem.
-
-    Raises
-    ------
-    InputFileError
-        Missing, unreadable, unknown format, or no triangles in it.
-    SurfaceError
-        Bad geometry (see :func:`surface_from_arrays`).
-    """
-    import meshio
-
-    path, file_format = _checked_path(path)
-    said = io.StringIO()
-    try:
-        # meshio prints progress and warnings of its own; keep them off the CLI.
-        with warnings.catch_warnings(), redirect_stdout(said), redirect_stderr(said):
-            warnings.simplefilter("ignore")
-            mesh = meshio.read(path, file_format=file_format)
-    except (Exception, SystemExit) as exc:
-        # meshio raises many types for malformed files, and for some (VTU, VTK,
-        # PLY) prints its ReadError and calls sys.exit(1): what it printed is the detail.
-        printed = [line.strip() for line in said.getvalue().splitlines() if line.strip()]
-        detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        if isinstance(exc, SystemExit):
-            detail = printed[0] if printed else "meshio gave up on it"
-        raise InputFileError(
-            f"{path}: cannot be read as {path.suffix[1:].upper()} ({detail[:200]})"
-        ) from None
-    return _surface_from_meshio(mesh, path, units, name)
-
-
-def read_surfaces(paths, units: str = "mm") -> list[Surface]:
-    """Read several surface files at once, on two threads; as :func:`read_surface` each.
-
-    meshio's readers and the cleanup are mostly numpy work that releases the
-    GIL. The redirection of meshio's printing is process-wide, so it wraps all
-    the reads at once; when any file fails, the files are read again one by
-    one, so the error is the one :func:`read_surface` gives for the first bad file.
-
-    Parameters
-    ----------
-    paths : sequence of str or Path
-    units : {"mm", "cm", "m"}
-
-    Returns
-    -------
-    list of Surface
-        In the order of ``paths``.
-    """
-    import meshio
-    from concurrent.futures import ThreadPoolExecutor
-
-    checked = [_checked_path(path) for path in paths]
-    if len(checked) < 2:
-        return [read_surface(path, units) for path, _ in checked]
-
-    def read(item):
-        path, file_format = item
-        return _surface_from_meshio(meshio.read(path, file_format=file_format), path, units, None)
-
-    try:
-        with warnings.catch_warnings(), redirect_stdout(io.StringIO()), redirect_stderr(io.StringIO()):
-            warnings.simplefilter("ignore")
-            with ThreadPoolExecutor(max_workers=2) as pool:
-                return list(pool.map(read, checked))
-    except (Exception, SystemExit):
-        return [read_surface(path, units) for path, _ in checked]
-
-
-def write_surface(surface: Surface, path) -> None:
-    """Write a surface (mm) to any meshio surface format, atomically."""
-    import meshio
-
-    from .atomic import atomic_output
-
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in SURFACE_FORMATS:
-        raise InputFileError(f"{path}: unknown surface format {suffix!r}")
-    mesh = meshio.Mesh(np.asarray(surface.points), [("triangle", np.asarray(surface.triangles))])
-    with atomic_output(path) as tmp:
-        kwargs = {"binary": True} if suffix == ".stl" else {}
-        meshio.write(tmp, mesh, file_format=SURFACE_FORMATS[suffix], **kwargs)

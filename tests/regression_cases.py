@@ -52,7 +52,7 @@ def case_figures(data: Path) -> dict:
     from mesher.pipeline import MeshSettings, mesh_two_surfaces
     from mesher.settings import CfdSettings
     from mesher.stack import mesh_cfd
-    from mesher.surface import read_surface
+    from mesher.surface_io import read_surface
 
     head = read_surface(data / "headforms" / "niosh_medium_20k.stl")
     mask = read_surface(data / "respirators" / "invert_m_on_niosh_medium.stl")

@@ -20,7 +20,8 @@ from limits import time_limit as _time_limit
 import badinputs as bad
 from mesher.cli import main
 from mesher.errors import MesherError, NoVolumeError, ParameterError, SurfaceError
-from mesher.surface import read_surface, surface_from_arrays
+from mesher.surface import surface_from_arrays
+from mesher.surface_io import read_surface
 
 #: Seconds any one case may take before it counts as a hang.
 CASE_TIMEOUT_S = 60

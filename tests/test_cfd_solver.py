@@ -22,7 +22,7 @@ from judges import JUDGE_TIMEOUT_S, foam_environment, make_foam_case, unavailabl
 from mesher.export import write_mesh
 from mesher.settings import CfdSettings
 from mesher.stack import mesh_cfd
-from mesher.surface import read_surface
+from mesher.surface_io import read_surface
 
 HEADER = "FoamFile {{ version 2.0; format ascii; class {cls}; location \"{loc}\"; object {obj}; }}\n"
 

@@ -22,7 +22,8 @@ from synthetic import grid_triangles, plane_surface
 
 from mesher.cli import main
 from mesher.frame import frame_from_axis
-from mesher.surface import Surface, write_surface
+from mesher.surface import Surface
+from mesher.surface_io import write_surface
 
 HEAD = "headforms/niosh_medium_20k.stl"
 FACE = "headforms/niosh_medium_20k_face.stl"

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from mesher import demo
-from mesher.surface import edge_use_counts, read_surface
+from mesher.surface import edge_use_counts
+from mesher.surface_io import read_surface
 from synthetic import z_ray_hits
 
 ASSETS = Path(__file__).resolve().parents[1] / "assets" / "demo"

@@ -36,7 +36,7 @@ def small_cfd_mesh():
 
     from mesher.settings import CfdSettings
     from mesher.stack import mesh_cfd
-    from mesher.surface import read_surface
+    from mesher.surface_io import read_surface
 
     data = shared_data_path()
     head = read_surface(data / "headforms" / "niosh_medium_20k.stl")

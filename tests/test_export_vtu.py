@@ -45,7 +45,7 @@ CONVENTIONS = {
 def niosh_mesh(shared_data):
     """The NIOSH face and the Invert mask meshed at 3 mm: about 7,000 wedges."""
     from mesher.pipeline import MeshSettings, mesh_two_surfaces
-    from mesher.surface import read_surfaces
+    from mesher.surface_io import read_surfaces
 
     face, mask = read_surfaces([shared_data / FACE, shared_data / MASK])
     return mesh_two_surfaces(face, mask, MeshSettings(grid_mm=3.0)).mesh

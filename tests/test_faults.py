@@ -379,7 +379,7 @@ def test_autosave_restores_the_landmarks_after_a_crash(tmp_path):
 
 @pytest.fixture(scope="module")
 def niosh_pair(shared_data):
-    from mesher.surface import read_surface
+    from mesher.surface_io import read_surface
 
     return (read_surface(shared_data / "headforms" / "niosh_medium_20k_face.stl"),
             read_surface(shared_data / "respirators" / "invert_m_on_niosh_medium.stl"))

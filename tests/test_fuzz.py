@@ -196,7 +196,7 @@ def session_seed(tmp_path_factory):
     from mesher.landmark_io import read_landmarks
     from mesher.pipeline import MeshSettings
     from mesher.session import save_session, tissue_session, two_surface_session
-    from mesher.surface import write_surface
+    from mesher.surface_io import write_surface
     from mesher.tissue import tissue_settings
 
     folder = tmp_path_factory.mktemp("session")
@@ -206,7 +206,7 @@ def session_seed(tmp_path_factory):
     save_session(two_surface_session(folder / "a.stl", folder / "b.stl", MeshSettings(grid_mm=3.0),
                                      output=folder / "m.vtu"), folder / "two.json")
     (folder / "lm.csv").write_text(SEEDS[".csv"])
-    from mesher.surface import read_surface
+    from mesher.surface_io import read_surface
 
     landmarks = read_landmarks(folder / "lm.csv", read_surface(folder / "face.stl"))
     save_session(tissue_session(folder / "face.stl", landmarks, tissue_settings()), folder / "tissue.json")

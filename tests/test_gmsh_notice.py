@@ -11,7 +11,7 @@ from synthetic import block_wedge_mesh, plane_surface
 
 from mesher.cli import main
 from mesher.commands._common import export_with_report
-from mesher.surface import write_surface
+from mesher.surface_io import write_surface
 
 NOTICE = "for OpenFOAM's gmshToFoam write --format gmsh22"
 

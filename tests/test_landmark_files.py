@@ -25,7 +25,7 @@ from mesher.errors import InputFileError, SurfaceError
 from mesher.landmark_io import read_landmark_records, read_landmarks, write_landmarks
 from mesher.landmark_io.records import LandmarkFileWarning
 from mesher.landmarks import LandmarkSet, landmark_on_surface
-from mesher.surface import read_surface
+from mesher.surface_io import read_surface
 from mesher.surface_points import drop_onto_surface, snap_to_surface
 from mesher.tolerances import LANDMARK_SNAP_MM
 

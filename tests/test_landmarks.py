@@ -21,7 +21,8 @@ from mesher.depth_tables import MissingDepthWarning, apply_table, load_table, lo
 from mesher.errors import InputFileError, ParameterError, SurfaceError
 from mesher.landmark_io import read_landmark_records, read_landmarks, write_landmarks
 from mesher.landmarks import LandmarkSet, landmark_on_surface, snap_landmarks
-from mesher.surface import read_surface, surface_from_arrays
+from mesher.surface import surface_from_arrays
+from mesher.surface_io import read_surface
 from mesher.surface_points import _closest_on_triangles, snap_to_surface
 
 MEDIAPIPE = {"pronasale": 4, "nasion": 168, "forehead": 10, "menton": 152,

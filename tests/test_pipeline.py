@@ -25,7 +25,8 @@ from mesher.frame import frame_from_axis
 from mesher.levels import Graded, UniformCount, UniformSpacing
 from mesher.pipeline import Cancelled, MeshSettings, mesh_two_surfaces
 from mesher.smooth import Smoothing
-from mesher.surface import Surface, read_surface
+from mesher.surface import Surface
+from mesher.surface_io import read_surface
 from mesher.topology import face_topology
 
 

@@ -338,7 +338,7 @@ def test_block_threads_give_the_same_numbers():
 def test_real_headform_mesh_matches_vtk(shared_data):
     from mesher.levels import UniformCount
     from mesher.pipeline import MeshSettings, mesh_two_surfaces
-    from mesher.surface import read_surface
+    from mesher.surface_io import read_surface
 
     head = read_surface(shared_data / "headforms" / "niosh_medium_20k.stl", "mm")
     mask = read_surface(shared_data / "respirators" / "invert_m_on_niosh_medium.stl", "mm")

@@ -7,7 +7,7 @@ from mesher.demo import demo_cup, demo_face
 from mesher.export import write_mesh
 from mesher.pipeline import MeshSettings, mesh_two_surfaces
 from mesher.quality_report import quality_report
-from mesher.surface import read_surface
+from mesher.surface_io import read_surface
 
 pytestmark = pytest.mark.judge
 

@@ -107,7 +107,7 @@ def niosh_mesh(shared_data):
     """Problem 1 on the shared NIOSH headform and placed mask (13,000 wedges)."""
     from mesher.levels import UniformCount
     from mesher.pipeline import MeshSettings, mesh_two_surfaces
-    from mesher.surface import read_surface
+    from mesher.surface_io import read_surface
 
     head = read_surface(shared_data / "headforms" / "niosh_medium_20k.stl", "mm")
     mask = read_surface(shared_data / "respirators" / "invert_m_on_niosh_medium.stl", "mm")

@@ -8,7 +8,7 @@ from mesher.foam_checks import foam_summary
 from mesher.pipeline import MeshSettings, mesh_two_surfaces
 from mesher.quality import cell_quality
 from mesher.column_checks import column_regular
-from mesher.surface import read_surface
+from mesher.surface_io import read_surface
 from mesher.tolerances import CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH, REPAIR_MAX_FOAM_SKEWNESS
 
 LIMITS = dict(max_cell_skewness=CFD_MAX_SKEWNESS, max_aspect_ratio=CFD_MAX_ASPECT_RATIO, max_squish=CFD_MAX_SQUISH)

@@ -15,7 +15,7 @@ from mesher.landmarks import snap_landmarks
 from mesher.levels import Graded
 from mesher.session import load_session, run_session, save_session, tissue_session, two_surface_session
 from mesher.settings import TissueSettings
-from mesher.surface import read_surface
+from mesher.surface_io import read_surface
 from mesher.tissue import mesh_tissue, tissue_settings
 from test_landmarks import MEDIAPIPE, mediapipe_points_mm
 

@@ -58,7 +58,7 @@ def test_fields_in_order_stay_in_order():
 
 @pytest.fixture(scope="module")
 def niosh_pair(shared_data):
-    from mesher.surface import read_surfaces
+    from mesher.surface_io import read_surfaces
 
     return read_surfaces([shared_data / "headforms" / "niosh_medium_20k.stl",
                           shared_data / "respirators" / "invert_m_on_niosh_medium.stl"])

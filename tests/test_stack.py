@@ -23,7 +23,7 @@ from mesher.smooth import Smoothing
 from mesher.cfd_interfaces import fit_intervals, screened_fill
 from mesher.settings import CfdSettings
 from mesher.stack import DEADSPACE, MEDIUM, mesh_cfd
-from mesher.surface import read_surface
+from mesher.surface_io import read_surface
 from mesher.topology import face_topology
 
 SLAB = dict(lo=(-20.0, -20.0, 10.0), hi=(20.0, 20.0, 13.0))

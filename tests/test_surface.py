@@ -1,4 +1,4 @@
-"""The surface loader (mesher/surface.py): every format, cleaning counts, units, bad input, real data."""
+"""The surface loader (mesher/surface_io.py, mesher/surface.py): every format, cleaning counts, units, bad input, real data."""
 
 from __future__ import annotations
 
@@ -11,15 +11,8 @@ import numpy as np
 import pytest
 
 from mesher.errors import InputFileError, MesherError, SurfaceError
-from mesher.surface import (
-    SURFACE_FORMATS,
-    Surface,
-    edge_use_counts,
-    read_surface,
-    read_surfaces,
-    surface_from_arrays,
-    write_surface,
-)
+from mesher.surface import Surface, edge_use_counts, surface_from_arrays
+from mesher.surface_io import SURFACE_FORMATS, read_surface, read_surfaces, write_surface
 from synthetic import closed_box_surface, plane_surface
 
 #: A 100 x 100 mm plane of 4 x 4 squares: 25 vertices, 32 triangles, area 1e4 mm^2.
@@ -476,7 +469,7 @@ def test_mixed_winding_is_made_consistent_on_load(tmp_path):
     """Every other triangle of a plane reversed: all face one way after loading."""
     import meshio
 
-    from mesher.surface import read_surface
+    from mesher.surface_io import read_surface
 
     x = np.linspace(0.0, 60.0, 11)
     grid_x, grid_y = np.meshgrid(x, x, indexing="ij")
@@ -497,7 +490,7 @@ def test_inward_closed_surface_is_turned_outward(tmp_path, shared_data):
     import meshio
 
     from mesher.project import surface_orientation
-    from mesher.surface import read_surface
+    from mesher.surface_io import read_surface
 
     mask = read_surface(shared_data / "respirators" / "invert_m_on_niosh_medium.stl")
     meshio.write(tmp_path / "inward.ply", meshio.Mesh(mask.points, [("triangle", mask.triangles[:, [0, 2, 1]])]))

@@ -18,7 +18,7 @@ from mesher.depth_tables import load_table
 from mesher.export import write_mesh
 from mesher.landmark_io import write_landmarks
 from mesher.landmarks import LandmarkSet, landmark_on_surface
-from mesher.surface import read_surface
+from mesher.surface_io import read_surface
 from mesher.surface_points import drop_onto_surface
 from mesher.tissue import mesh_tissue, tissue_settings
 

@@ -97,7 +97,7 @@ def run(args) -> int:
     import time
 
     from ..stack import mesh_cfd
-    from ..surface import read_surfaces
+    from ..surface_io import read_surfaces
 
     settings = settings_from_args(args)
     check_output_target(args)

@@ -22,7 +22,7 @@ def run(args) -> int:
     from ..export import write_mesh
     from ..levels import UniformCount
     from ..pipeline import MeshSettings, mesh_two_surfaces
-    from ..surface import read_surface
+    from ..surface_io import read_surface
     from ..quality_report import quality_report
     from ..report import summary_lines
     from ._common import write_report

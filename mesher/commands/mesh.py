@@ -55,7 +55,7 @@ def run(args) -> int:
     import time
 
     from ..pipeline import mesh_two_surfaces
-    from ..surface import read_surfaces
+    from ..surface_io import read_surfaces
 
     settings = settings_from_args(args)
     check_output_target(args)

@@ -56,7 +56,7 @@ def run(args) -> int:
     from ..export import format_for
     from ..landmark_io import read_landmarks
     from ..session import save_session, tissue_session
-    from ..surface import read_surface
+    from ..surface_io import read_surface
     from ..tissue import mesh_tissue
     from ._common import export_with_report
 
