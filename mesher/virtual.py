@@ -17,8 +17,8 @@ Two methods (paper section 2.6 and a smoother one):
 
 The depth at every face vertex is a linear function of the landmark depths,
 ``d = W @ depths`` (then clamped for ``"smooth"``); :class:`VirtualSurfaceBuilder`
-computes ``W`` once for fixed landmark positions, so a depth change costs one
-small matrix product plus the fold checks.
+computes ``W`` once for fixed landmark positions (:mod:`mesher.depth_interpolation`),
+so a depth change costs one small matrix product plus the fold checks.
 
 Offset: ``"z"`` moves each skin vertex by its depth along -z (the paper);
 ``"normal"`` moves it along minus its vertex normal (area-weighted, oriented
@@ -47,6 +47,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .depth_interpolation import paper_weights, tps_weights
 from .errors import ParameterError, SurfaceError
 from .surface import Surface, area_weighted_normals
 from .tolerances import MIN_THICKNESS_MM, STEEP_SKIN_SLOPE
@@ -106,11 +107,6 @@ def vertex_normals(surface: Surface) -> np.ndarray:
     return normals
 
 
-def _tps_kernel(r: np.ndarray) -> np.ndarray:
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(r > 0, r * r * np.log(np.where(r > 0, r, 1.0)), 0.0)
-
-
 def _hull_area(xy: np.ndarray) -> float:
     from scipy.spatial import ConvexHull, QhullError
 
@@ -164,7 +160,8 @@ class VirtualSurfaceBuilder:
                 "spread over the face"
             )
         vertices_xy = face.points[:, :2]
-        self.weights = self._paper_weights(xy, vertices_xy) if method == "paper" else self._tps_weights(xy, vertices_xy)
+        self.weights = (paper_weights(xy, vertices_xy, vertices_xy) if method == "paper"
+                        else tps_weights(xy, vertices_xy))
         self.directions = (self._smoothed_normals() if offset == "normal"
                            else np.tile([0.0, 0.0, 1.0], (face.n_points, 1)))
         self._last_fixed = None
@@ -183,52 +180,6 @@ class VirtualSurfaceBuilder:
         face_area = float(np.abs(self._skin_xy_area).sum())
         self.coverage = _hull_area(xy) / face_area if face_area > 0 else 0.0
         self._nearest = None
-
-    # -- interpolation matrices (independent of depths) ---------------------------------
-
-    def _paper_weights(self, xy: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        from scipy.spatial import Delaunay
-
-        lo, hi = self.face.points[:, :2].min(axis=0), self.face.points[:, :2].max(axis=0)
-        margin = 0.01 * (hi - lo) + 1e-9
-        lo, hi = lo - margin, hi + margin
-        corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-        control = np.vstack([xy, corners])
-        tri = Delaunay(control)
-        simplex = tri.find_simplex(targets)
-        if (simplex < 0).any():
-            # Cannot happen for face vertices (the corners enclose them); guard anyway.
-            raise ParameterError("a face vertex lies outside the corner points of the paper method")
-        transform = tri.transform[simplex]
-        b = np.einsum("ijk,ik->ij", transform[:, :2], targets - transform[:, 2])
-        bary = np.column_stack([b, 1 - b.sum(axis=1)])
-        weights = np.zeros((len(targets), len(control)))
-        np.put_along_axis(weights, tri.simplices[simplex], bary, axis=1)
-        # Corner points have depth zero: their columns drop out.
-        return weights[:, : len(xy)]
-
-    def _tps_weights(self, xy: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        import scipy.linalg
-
-        p = len(xy)
-        centre = xy.mean(axis=0)
-        scale = max(float(np.ptp(xy)), 1e-9)
-        c = (xy - centre) / scale
-        t = (targets - centre) / scale
-        kernel = _tps_kernel(np.linalg.norm(c[:, None] - c[None], axis=2))
-        poly = np.column_stack([np.ones(p), c])
-        system = np.block([[kernel, poly], [poly.T, np.zeros((3, 3))]])
-        rhs = np.vstack([np.eye(p), np.zeros((3, p))])
-        try:
-            lu = scipy.linalg.lu_factor(system, check_finite=False)
-            coefficients = scipy.linalg.lu_solve(lu, rhs, check_finite=False)
-        except (np.linalg.LinAlgError, ValueError):
-            raise ParameterError("the landmarks give a singular thin-plate spline (coincident in xy?)") from None
-        if not np.isfinite(coefficients).all():
-            raise ParameterError("the landmarks give a singular thin-plate spline (coincident in xy?)")
-        evaluation = np.column_stack([_tps_kernel(np.linalg.norm(t[:, None] - c[None], axis=2)),
-                                      np.ones(len(t)), t])
-        return evaluation @ coefficients
 
     # -- evaluation ---------------------------------------------------------------------
 
