@@ -2,9 +2,11 @@
 
 All metrics are computed for every cell at once, with numpy, in blocks of
 cells sized for the processor cache (optionally on both cores); nothing loops
-over cells in Python. Wedges are in Gmsh prism order (see :mod:`mesher.volume`)
-and may have any shape: pentamesh's own wedges have side edges along z, but no
-formula here assumes it.
+over cells in Python. The metrics of one block are :mod:`mesher.wedge_metrics`;
+this module runs the blocks and adds the neighbour term of orthogonal quality.
+Wedges are in Gmsh prism order (see :mod:`mesher.volume`) and may have any
+shape: pentamesh's own wedges have side edges along z, but no formula here
+assumes it.
 
 Geometry shared by the metrics
 ------------------------------
@@ -33,6 +35,7 @@ import numpy as np
 from . import vec3
 from .topology import FaceTopology, face_topology
 from .wedge import wedge_volumes
+from .wedge_metrics import block_metrics
 
 #: The 9 edges of a wedge as (tail, head) node pairs: bottom, top, vertical.
 EDGES = ((0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 3), (0, 3), (1, 4), (2, 5))
@@ -160,231 +163,6 @@ class CellQuality:
         return {m.name: getattr(self, m.name) for m in METRICS}
 
 
-# --------------------------------------------------------------------------- geometry
-# A block of n wedges is held component first, (3, rows, n): every operation
-# runs on contiguous rows, and stacking the rows that play the same part (the
-# 9 edges, the 5 faces, the 12 quad corners) makes one numpy call do the work
-# of many, which is what the time went into when each row was its own array.
-# Wedge node k + 3 lies above node k, and quad k is (k, k+1, k+4, k+3) with
-# k + 1 taken mod 3 (:data:`mesher.wedge.WEDGE_FACES`).
-
-_RAD_TO_DEG = 180.0 / np.pi
-
-
-def _with_next(ufunc, a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """``ufunc(a[..., k + 1, :], b[..., k, :])`` along an axis of length 3 (k + 1 mod 3)."""
-    if out is None:
-        out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    ufunc(a[..., 1:, :], b[..., :2, :], out=out[..., :2, :])
-    ufunc(a[..., 0, :], b[..., 2, :], out=out[..., 2, :])
-    return out
-
-
-def _next(rows: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """``rows`` rolled along an axis of length 3: row k holds row k + 1 (mod 3)."""
-    if out is None:
-        out = np.empty_like(rows)
-    out[..., :2, :] = rows[..., 1:, :]
-    out[..., 2, :] = rows[..., 0, :]
-    return out
-
-
-def _degrees(cos: np.ndarray) -> np.ndarray:
-    """Angles (degrees) of cosines, clipped to [-1, 1] first (overwrites ``cos``)."""
-    # np.minimum and np.maximum: np.clip's Python wrapper costs more per call.
-    np.minimum(cos, 1.0, out=cos)
-    np.maximum(cos, -1.0, out=cos)
-    np.arccos(cos, out=cos)
-    cos *= _RAD_TO_DEG
-    return cos
-
-
-def _block_metrics(points_t: np.ndarray, wedges_t: np.ndarray, out: dict) -> None:
-    """Every per-cell metric of one block of n wedges, but the neighbour term.
-
-    Parameters
-    ----------
-    points_t : (3, N) float64
-        Node coordinates, component first.
-    wedges_t : (6, n) int64
-        Node indices, node first.
-    out : dict of str to ndarray
-        Views of the block in the output arrays, written here: the metrics of
-        :class:`CellQuality` as (n,), ``orthogonal_quality`` holding only the
-        face term ``min_i cos(A_i, f_i)``, ``centroid`` (3, n), and
-        ``maybe_nonpositive`` (n,) bool: the cells whose volume by
-        :func:`mesher.wedge.wedge_volumes` may be <= 0 (the others are
-        provably positive).
-    """
-    n = wedges_t.shape[1]
-    x = np.take(points_t, wedges_t, axis=1)  # (3, 6, n)
-    bottom, top = x[:, :3], x[:, 3:]
-    triangles = x.reshape(3, 2, 3, n)
-
-    # Edge rows: e_k = x_{k+1} - x_k on the bottom (0-2) and top (t_k, 3-5),
-    # v_k = x_{k+3} - x_k (6-8), as in EDGES; then v_{k+1} (9-11), so that
-    # the edges meeting at the quad corners line up row by row.
-    edge = np.empty((3, 12, n))
-    loops = edge.reshape(3, 4, 3, n)[:, :2]  # (3, 2, 3, n): the triangles' loops
-    _with_next(np.subtract, triangles, triangles, out=loops)
-    e, t, v, v_next = edge[:, :3], edge[:, 3:6], edge[:, 6:9], edge[:, 9:]
-    v_pair = edge.reshape(3, 4, 3, n)[:, 2:]  # (3, 2, 3, n): v_k, v_{k+1}
-    np.subtract(top, bottom, out=v)
-    _next(v, out=v_next)
-    inv_length = np.empty((12, n))
-    length = inv_length[:9]
-    np.sqrt(vec3.dot(edge[:, :9], edge[:, :9], out=length), out=length)
-    ratio = np.maximum.reduce(length)
-    np.divide(ratio, np.minimum.reduce(length), out=out["edge_ratio"])
-    np.divide(1.0, length, out=length)
-    _next(inv_length[6:9], out=inv_length[9:])
-    inv_loops = inv_length[:6].reshape(2, 3, n)
-    # Triangle corners are in rows (2, 3, n), row k for the corner at node
-    # k + 1 (mod 3) between e_{k+1} and e_k: 1 / (|e_{k+1}| |e_k|).
-    inv_corner = _with_next(np.multiply, inv_loops, inv_loops)
-
-    # Equiangle skewness. The formula is monotone in each angle, so only the
-    # extreme cosines go through arccos. A triangle's corner between e_{k+1}
-    # and e_k has cos = -e_{k+1} . e_k / (|e_{k+1}| |e_k|).
-    minus_cos = np.empty((2, 3, n))
-    vec3.dot(loops[:, :, 1:], loops[:, :, :2], out=minus_cos[:, :2])
-    vec3.dot(loops[:, :, 0], loops[:, :, 2], out=minus_cos[:, 2])
-    minus_cos *= inv_corner
-    minus_cos = minus_cos.reshape(6, n)
-    theta_max = _degrees(np.negative(np.maximum.reduce(minus_cos)))
-    theta_min = _degrees(np.negative(np.minimum.reduce(minus_cos)))
-    skew = np.subtract(theta_max, 60.0, out=theta_max)
-    skew *= 1.0 / 120.0
-    theta_min -= 60.0
-    theta_min *= -1.0 / 60.0
-    np.maximum(skew, theta_min, out=skew)
-    # Quad k's corners: k (e_k, v_k), k+4 (t_k, v_{k+1}) with a + sign, and
-    # k+1 (e_k, v_{k+1}), k+3 (t_k, v_k) with a - sign: rows (4, 3, n).
-    quad_cos = np.empty((12, n))
-    vec3.dot(edge[:, :6], edge[:, 6:], out=quad_cos[:6])
-    vec3.dot(e, v_next, out=quad_cos[6:9])
-    vec3.dot(t, v, out=quad_cos[9:])
-    quad_cos.reshape(2, 6, n)[:] *= inv_length[:6]
-    quad_cos[:6] *= inv_length[6:]
-    quad_cos[6:9] *= inv_length[9:]
-    quad_cos[9:] *= inv_length[6:9]
-    np.negative(quad_cos[6:], out=quad_cos[6:])
-    quad_min_cos = np.minimum.reduce(quad_cos.reshape(4, 3, n))  # (3, n)
-
-    # Face area vectors N = 2 A (outward), in WEDGE_FACES order: bottom
-    # e_0 x e_2, top t_2 x t_0 = -(t_0 x t_2), quads (x_{k+4} - x_k) x (x_{k+3} - x_{k+1}).
-    normal = np.empty((3, 5, n))
-    vec3.cross(loops[:, :, 0], loops[:, :, 2], out=normal[:, :2])
-    np.negative(normal[:, 1], out=normal[:, 1])
-    diagonal = _with_next(np.subtract, top, bottom)  # x_{k+4} - x_k
-    back = _with_next(np.subtract, bottom, top)  # x_{k+1} - x_{k+3}
-    quad_normal = normal[:, 2:]
-    vec3.cross(back, diagonal, out=quad_normal)
-    norm2 = vec3.dot(normal, normal)  # (5, n)
-    quad_norm2 = norm2[2:]
-
-    # Corner normals around quad k's loop (k, k+1, k+4, k+3): c_0 = e_k x v_k,
-    # c_1 = e_k x v_{k+1}, c_2 and c_3, with c_0 + c_2 = c_1 + c_3 = N (the two
-    # diagonal splits). Verdict (quad_minimum_maximum_angle) takes the largest
-    # angle of a quad as reflex, 360 - angle, when a corner normal opposes N,
-    # c_i . N < 0: when c_0 . N or c_1 . N lies outside [0, |N|^2]. Reflex
-    # corners are rare, so the angles go through arccos once per cell.
-    corner = vec3.cross(e[:, None], v_pair)  # (3, 2, 3, n): c_0, c_1
-    corner_n = vec3.dot(corner, quad_normal[:, None])  # (2, 3, n)
-    reflex = np.minimum.reduce(corner_n) < 0.0
-    reflex |= np.maximum.reduce(corner_n) > quad_norm2
-    theta_max = _degrees(np.minimum.reduce(quad_min_cos))
-    concave = np.flatnonzero(reflex.any(axis=0))
-    if len(concave):
-        angle = _degrees(quad_min_cos[:, concave])
-        np.subtract(360.0, angle, out=angle, where=reflex[:, concave])
-        theta_max[concave] = np.maximum.reduce(angle)
-    theta_min = _degrees(np.maximum.reduce(quad_cos))
-    theta_max -= 90.0
-    theta_min -= 90.0
-    np.negative(theta_min, out=theta_min)
-    np.maximum(theta_max, theta_min, out=theta_max)
-    theta_max *= 1.0 / 90.0
-    np.maximum(skew, theta_max, out=out["skewness"])
-
-    # Face centroids: vertex means of the triangles; for quads the split
-    # (k, k+1, k+4) + (k, k+4, k+3), each triangle weighted by its area
-    # projected on N: w1 = c_1 . N / |N|^2 and w2 = 1 - w1.
-    face_centroid = np.empty((3, 5, n))
-    np.add.reduce(triangles, axis=2, out=face_centroid[:, :2])
-    face_centroid[:, :2] *= 1.0 / 3.0
-    pillar = np.add(bottom, top)  # x_k + x_{k+3}
-    quad_mean = _with_next(np.add, pillar, pillar)
-    quad_mean *= 0.25
-    quad_centroid = face_centroid[:, 2:]
-    _with_next(np.add, top, pillar, out=quad_centroid)  # x_k + x_{k+3} + x_{k+4}
-    weight = np.divide(corner_n[1], quad_norm2)
-    back *= weight
-    quad_centroid += back
-    quad_centroid *= 1.0 / 3.0
-    flat = quad_norm2 == 0.0
-    if flat.any():
-        np.copyto(quad_centroid, quad_mean, where=flat)
-    # 6 |tet(k, k+1, k+4, k+3)|: how far the quad's two diagonal splits differ.
-    warp = np.add.reduce(np.abs(vec3.dot(corner[:, 1], v)))
-
-    # Verdict's corner Jacobians, in the rows of the triangle corners: at
-    # bottom node k + 1, v_{k+1} . (e_{k+1} x -e_k) = -v_{k+1} . N_bottom; at
-    # top node k + 4, v_{k+1} . N_top.
-    jacobian = vec3.dot(v_next[:, None], normal[:, :2, None])  # (2, 3, n)
-    np.negative(jacobian[0], out=jacobian[0])
-    jacobian *= inv_corner
-    jacobian *= inv_length[9:]
-    np.multiply(np.minimum.reduce(jacobian.reshape(6, n)), 2.0 / np.sqrt(3.0), out=out["scaled_jacobian"])
-
-    # Volume centroid from pyramids on the faces (OpenFOAM's construction),
-    # taken relative to the mean of the face centroids.
-    estimate = np.add.reduce(face_centroid, axis=1)
-    estimate *= 0.2
-    offset = face_centroid
-    offset -= estimate[:, None]
-    pyramid = vec3.dot(normal, offset)  # (5, n): 6 x pyramid volumes
-    six_volume = np.add.reduce(pyramid)
-    moment = np.einsum("ijk,jk->ik", offset, pyramid)
-    moment *= 0.75 / six_volume
-    empty = six_volume == 0.0
-    if empty.any():
-        moment[:, empty] = 0.0
-    np.add(estimate, moment, out=out["centroid"])
-
-    # Verdict's 11-tetrahedra volume: the faces' vertex means, not centroids.
-    quad_mean -= estimate[:, None]
-    volume = np.add.reduce(vec3.dot(quad_normal, quad_mean))
-    volume += pyramid[0]
-    volume += pyramid[1]
-    np.multiply(volume, 1.0 / 6.0, out=out["volume"])
-    # wedge_volumes splits each quad along one diagonal: it differs from this
-    # volume by at most half the quads' warp tetrahedra (warp / 12); the
-    # margin doubles that and adds room for rounding.
-    magnitude = np.add.reduce(np.abs(pyramid, out=pyramid))
-    volume -= warp
-    np.less_equal(volume, 1e-9 * magnitude, out=out["maybe_nonpositive"])
-
-    # Cosines to the face centroids; squared distances to faces and nodes.
-    to_face = offset
-    to_face -= moment[:, None]
-    along = vec3.dot(normal, to_face)  # (5, n)
-    cos_face = vec3.dot(to_face, to_face)
-    cos_face *= norm2
-    np.sqrt(cos_face, out=cos_face)
-    np.divide(along, cos_face, out=cos_face)
-    distance2 = np.empty((11, n))
-    np.multiply(along, along, out=distance2[:5])
-    distance2[:5] /= norm2
-    x -= out["centroid"][:, None]
-    vec3.dot(x, x, out=distance2[5:])
-    min_cos_face = np.minimum.reduce(cos_face, out=out["orthogonal_quality"])
-    np.subtract(1.0, min_cos_face, out=out["squish"])
-    ratio = np.maximum.reduce(distance2)
-    ratio /= np.minimum.reduce(distance2)
-    np.sqrt(ratio, out=out["aspect_ratio"])
-
-
 def _neighbour_cosines(points_t: np.ndarray, centroid_t: np.ndarray, nodes: np.ndarray, owner, neighbour):
     """cos(A, c) for a block of interior faces.
 
@@ -489,7 +267,7 @@ def cell_quality(
     def cells(start: int) -> None:
         block = slice(start, start + BLOCK_CELLS)
         with np.errstate(**quiet):
-            _block_metrics(points_t, wedges[block].T, {name: values[..., block] for name, values in fields.items()})
+            block_metrics(points_t, wedges[block].T, {name: values[..., block] for name, values in fields.items()})
 
     shapes = (
         (topology.tri_nodes, topology.tri_owner, topology.tri_neighbour),
