@@ -27,6 +27,7 @@ and infinite aspect and edge ratios.
 
 from __future__ import annotations
 
+import functools
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -42,6 +43,13 @@ EDGES = ((0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 3), (0, 3), (1, 4), (2, 5))
 
 #: Cells per block: the block's temporaries (a few MB) stay in the cache.
 BLOCK_CELLS = 4096
+
+#: Faces per block of the neighbour term.
+FACE_BLOCK = 4 * BLOCK_CELLS
+
+# Degenerate cells divide by zero; they get their worst values in _sanitise.
+# np.errstate holds per thread, so each job sets it.
+_QUIET = dict(divide="ignore", invalid="ignore", over="ignore")
 
 
 @dataclass(frozen=True)
@@ -237,69 +245,26 @@ def cell_quality(
     -------
     CellQuality
     """
-    if hasattr(mesh, "wedges"):
-        # A VolumeMesh, recognised by its arrays: mesher.volume imports this
-        # module (for VolumeMesh.quality), so this one must not import it.
-        points, wedges = mesh.points, mesh.wedges
-    else:
-        if wedges is None:
-            raise TypeError("cell_quality(points, wedges): wedges are required with an array of points")
-        points = mesh
-    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    wedges = np.asarray(wedges, dtype=np.int64).reshape(-1, 6)
+    points, wedges = _points_and_wedges(mesh, wedges)
     n_cells = len(wedges)
     points_t = np.ascontiguousarray(points.T)
     if topology is None:
         topology = face_topology(wedges)
-
-    fields = {m.name: np.empty(n_cells) for m in METRICS}
-    # One slot past the cells takes the neighbour term of boundary faces
-    # (neighbour -1), so that no face list needs masking.
-    ortho = np.empty(n_cells + 1)
-    fields["orthogonal_quality"] = ortho[:n_cells]
-    fields["centroid"] = np.empty((3, n_cells))
-    fields["maybe_nonpositive"] = np.empty(n_cells, dtype=bool)
-
-    # Degenerate cells divide by zero; they get their worst values in _sanitise.
-    # np.errstate holds per thread, so each job sets it.
-    quiet = dict(divide="ignore", invalid="ignore", over="ignore")
-
-    def cells(start: int) -> None:
-        block = slice(start, start + BLOCK_CELLS)
-        with np.errstate(**quiet):
-            block_metrics(points_t, wedges[block].T, {name: values[..., block] for name, values in fields.items()})
-
-    shapes = (
+    fields, ortho = _output_arrays(n_cells)
+    cell_jobs = [functools.partial(_cell_block, points_t, wedges, fields, start)
+                 for start in range(0, n_cells, BLOCK_CELLS)]
+    faces = (
         (topology.tri_nodes, topology.tri_owner, topology.tri_neighbour),
         (topology.quad_nodes, topology.quad_owner, topology.quad_neighbour),
     )
-    cosines = [np.empty(len(owner)) for _, owner, _ in shapes]
-    face_block = 4 * BLOCK_CELLS
-
-    def faces(job) -> None:
-        shape, start = job
-        block = slice(start, start + face_block)
-        nodes, owner, neighbour = shapes[shape]
-        cosine = cosines[shape][block]
-        with np.errstate(**quiet):
-            cosine[:] = _neighbour_cosines(points_t, fields["centroid"], nodes[block], owner[block], neighbour[block])
-        # A boundary face has no neighbour term: +inf leaves the minimum alone.
-        cosine[neighbour[block] < 0] = np.inf
-
-    face_jobs = [(shape, start) for shape, (_, owner, _) in enumerate(shapes)
-                 for start in range(0, len(owner), face_block)]
-    workers = workers or 1
-    if workers > 1 and n_cells > BLOCK_CELLS:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            list(pool.map(cells, range(0, n_cells, BLOCK_CELLS)))
-            list(pool.map(faces, face_jobs))
-    else:
-        for start in range(0, n_cells, BLOCK_CELLS):
-            cells(start)
-        for job in face_jobs:
-            faces(job)
-    with np.errstate(**quiet):  # NaN cosines of degenerate cells
-        for (_, owner, neighbour), cosine in zip(shapes, cosines):
+    cosines = [np.empty(len(owner)) for _, owner, _ in faces]
+    face_jobs = [functools.partial(_face_block, points_t, fields["centroid"], nodes, owner, neighbour, cosine, start)
+                 for (nodes, owner, neighbour), cosine in zip(faces, cosines)
+                 for start in range(0, len(owner), FACE_BLOCK)]
+    # The face jobs need every centroid: all cell jobs finish first.
+    _run(cell_jobs, face_jobs, workers=workers or 1, threaded=n_cells > BLOCK_CELLS)
+    with np.errstate(**_QUIET):  # NaN cosines of degenerate cells
+        for (_, owner, neighbour), cosine in zip(faces, cosines):
             np.minimum.at(ortho, owner, cosine)
             np.minimum.at(ortho, neighbour, cosine)
 
@@ -313,3 +278,73 @@ def cell_quality(
     for values in (*fields.values(), centroid, nonpositive):
         values.setflags(write=False)
     return CellQuality(centroid=centroid, nonpositive=nonpositive, **fields)
+
+
+def _points_and_wedges(mesh, wedges) -> tuple[np.ndarray, np.ndarray]:
+    """The ``(n, 3) float64`` points and ``(k, 6) int64`` wedges of either form :func:`cell_quality` takes."""
+    if hasattr(mesh, "wedges"):
+        # A VolumeMesh, recognised by its arrays: mesher.volume imports this
+        # module (for VolumeMesh.quality), so this one must not import it.
+        points, wedges = mesh.points, mesh.wedges
+    else:
+        if wedges is None:
+            raise TypeError("cell_quality(points, wedges): wedges are required with an array of points")
+        points = mesh
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    wedges = np.asarray(wedges, dtype=np.int64).reshape(-1, 6)
+    return points, wedges
+
+
+def _output_arrays(n_cells: int) -> tuple[dict, np.ndarray]:
+    """Empty output arrays the blocks write into.
+
+    Returns
+    -------
+    fields : dict of str to ndarray
+        Every metric of :data:`METRICS` as (k,), ``centroid`` (3, k) and
+        ``maybe_nonpositive`` (k,) bool (see :func:`mesher.wedge_metrics.block_metrics`).
+    ortho : (k + 1,) float64
+        ``fields["orthogonal_quality"]`` and one slot past the cells, which
+        takes the neighbour term of boundary faces (neighbour -1), so that no
+        face list needs masking.
+    """
+    fields = {m.name: np.empty(n_cells) for m in METRICS}
+    ortho = np.empty(n_cells + 1)
+    fields["orthogonal_quality"] = ortho[:n_cells]
+    fields["centroid"] = np.empty((3, n_cells))
+    fields["maybe_nonpositive"] = np.empty(n_cells, dtype=bool)
+    return fields, ortho
+
+
+def _cell_block(points_t: np.ndarray, wedges: np.ndarray, fields: dict, start: int) -> None:
+    """The per-cell metrics of cells ``start`` to ``start + BLOCK_CELLS``, into ``fields``."""
+    block = slice(start, start + BLOCK_CELLS)
+    with np.errstate(**_QUIET):
+        block_metrics(points_t, wedges[block].T, {name: values[..., block] for name, values in fields.items()})
+
+
+def _face_block(points_t: np.ndarray, centroid_t: np.ndarray, nodes: np.ndarray, owner: np.ndarray,
+                neighbour: np.ndarray, cosines: np.ndarray, start: int) -> None:
+    """The neighbour cosines of faces ``start`` to ``start + FACE_BLOCK`` of one shape, into ``cosines``."""
+    block = slice(start, start + FACE_BLOCK)
+    cosine = cosines[block]
+    with np.errstate(**_QUIET):
+        cosine[:] = _neighbour_cosines(points_t, centroid_t, nodes[block], owner[block], neighbour[block])
+    # A boundary face has no neighbour term: +inf leaves the minimum alone.
+    cosine[neighbour[block] < 0] = np.inf
+
+
+def _run(*job_lists, workers: int, threaded: bool) -> None:
+    """Run lists of jobs (callables without arguments) one list after the other.
+
+    With ``workers > 1`` and ``threaded``, each list runs on a pool of
+    ``workers`` threads and is finished before the next starts.
+    """
+    if workers > 1 and threaded:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for jobs in job_lists:
+                list(pool.map(lambda job: job(), jobs))
+    else:
+        for jobs in job_lists:
+            for job in jobs:
+                job()
