@@ -173,60 +173,107 @@ def build_footprint(lattice_coarse: Lattice, refine_levels: int = 0, coarse_refi
         if coarse_refine is None:
             coarse_refine = np.zeros((ncx, ncy), dtype=bool)
         leaf = _balanced_leaf_levels(np.asarray(coarse_refine, dtype=bool), refine_levels)
-    nfx, nfy = leaf.shape
-
     tri_parts, size_parts = [], []
     for level in range(refine_levels + 1):
-        s = 2 ** level
-        ii, jj = np.nonzero(leaf == level)
-        at_origin = (ii % s == 0) & (jj % s == 0)
-        i0, j0 = ii[at_origin].astype(np.int64), jj[at_origin].astype(np.int64)
-        if len(i0) == 0:
-            continue
-        corners = [(i0, j0), (i0 + s, j0), (i0 + s, j0 + s), (i0, j0 + s)]
-        if level == 0:
-            hanging = np.zeros((len(i0), 4), dtype=bool)
-        else:
-            def finer(ci, cj):
-                inside = (ci >= 0) & (ci < nfx) & (cj >= 0) & (cj < nfy)
-                out = np.zeros(len(ci), dtype=bool)
-                out[inside] = leaf[ci[inside], cj[inside]] < level
-                return out
-
-            hanging = np.column_stack([
-                finer(i0, j0 - 1),  # bottom neighbour
-                finer(i0 + s, j0),  # right neighbour
-                finer(i0, j0 + s),  # top neighbour
-                finer(i0 - 1, j0),  # left neighbour
-            ])
-        half = s // 2
-        mids = [(i0 + half, j0), (i0 + s, j0 + half), (i0 + half, j0 + s), (i0, j0 + half)]
-        plain = ~hanging.any(axis=1)
-        # Plain cells: two triangles along the diagonal (paper Fig. 5).
-        for a, b, c in ((0, 1, 2), (0, 2, 3)):
-            tri = np.stack([np.column_stack(corners[k]) for k in (a, b, c)], axis=1)[plain]
+        for tri in _leaf_triangles(leaf, level):
             tri_parts.append(tri)
-            size_parts.append(np.full(len(tri), s))
-        if level > 0 and (~plain).any():
-            sel = ~plain
-            centre = np.column_stack([i0 + half, j0 + half])[sel]
-            ring = np.stack([np.column_stack(corners[0]), np.column_stack(mids[0]),
-                             np.column_stack(corners[1]), np.column_stack(mids[1]),
-                             np.column_stack(corners[2]), np.column_stack(mids[2]),
-                             np.column_stack(corners[3]), np.column_stack(mids[3])], axis=1)[sel]
-            present = np.ones((sel.sum(), 8), dtype=bool)
-            present[:, 1::2] = hanging[sel]
-            for k in range(8):
-                nxt = np.full(len(ring), -1)
-                for step in range(7, 0, -1):
-                    cand = (k + step) % 8
-                    nxt = np.where(present[:, cand], cand, nxt)
-                rows = np.flatnonzero(present[:, k])
-                tri = np.stack([centre[rows], ring[rows, k], ring[rows, nxt[rows]]], axis=1)
-                tri_parts.append(tri)
-                size_parts.append(np.full(len(tri), s))
+            size_parts.append(np.full(len(tri), 2 ** level))
     tri_ij = np.concatenate(tri_parts).astype(np.int64)  # (t, 3, 2)
     sizes = np.concatenate(size_parts) * fine.spacing_mm
+    return _numbered_footprint(fine, tri_ij, sizes)
+
+
+def _leaf_triangles(leaf: np.ndarray, level: int) -> list[np.ndarray]:
+    """The triangles of the quadtree leaves of one level, in fine-lattice indices.
+
+    Parameters
+    ----------
+    leaf : (nfx, nfy) int16
+        Level of the leaf covering each fine cell (see :func:`_balanced_leaf_levels`).
+    level : int
+        Leaves of size ``2**level`` fine cells.
+
+    Returns
+    -------
+    list of (t, 3, 2) int64
+        Plain leaves as two triangles along the diagonal (paper Fig. 5); a
+        leaf with a finer neighbour as a fan around its centre through the
+        midpoints of the sides it shares with finer leaves.
+    """
+    s = 2 ** level
+    ii, jj = np.nonzero(leaf == level)
+    at_origin = (ii % s == 0) & (jj % s == 0)
+    i0, j0 = ii[at_origin].astype(np.int64), jj[at_origin].astype(np.int64)
+    if len(i0) == 0:
+        return []
+    corners = [(i0, j0), (i0 + s, j0), (i0 + s, j0 + s), (i0, j0 + s)]
+    hanging = np.zeros((len(i0), 4), dtype=bool) if level == 0 else _finer_sides(leaf, level, i0, j0)
+    half = s // 2
+    mids = [(i0 + half, j0), (i0 + s, j0 + half), (i0 + half, j0 + s), (i0, j0 + half)]
+    plain = ~hanging.any(axis=1)
+    parts = [np.stack([np.column_stack(corners[k]) for k in (a, b, c)], axis=1)[plain]
+             for a, b, c in ((0, 1, 2), (0, 2, 3))]
+    if level > 0 and (~plain).any():
+        sel = ~plain
+        centre = np.column_stack([i0 + half, j0 + half])[sel]
+        ring = np.stack([np.column_stack(corners[0]), np.column_stack(mids[0]),
+                         np.column_stack(corners[1]), np.column_stack(mids[1]),
+                         np.column_stack(corners[2]), np.column_stack(mids[2]),
+                         np.column_stack(corners[3]), np.column_stack(mids[3])], axis=1)[sel]
+        parts += _fan(centre, ring, hanging[sel])
+    return parts
+
+
+def _finer_sides(leaf: np.ndarray, level: int, i0: np.ndarray, j0: np.ndarray) -> np.ndarray:
+    """(c, 4) bool: which sides (bottom, right, top, left) of leaves at ``(i0, j0)`` border a finer leaf."""
+    nfx, nfy = leaf.shape
+    s = 2 ** level
+
+    def finer(ci, cj):
+        inside = (ci >= 0) & (ci < nfx) & (cj >= 0) & (cj < nfy)
+        out = np.zeros(len(ci), dtype=bool)
+        out[inside] = leaf[ci[inside], cj[inside]] < level
+        return out
+
+    return np.column_stack([
+        finer(i0, j0 - 1),  # bottom neighbour
+        finer(i0 + s, j0),  # right neighbour
+        finer(i0, j0 + s),  # top neighbour
+        finer(i0 - 1, j0),  # left neighbour
+    ])
+
+
+def _fan(centre: np.ndarray, ring: np.ndarray, hanging: np.ndarray) -> list[np.ndarray]:
+    """Fans around leaf centres: one triangle per pair of consecutive present ring points.
+
+    Parameters
+    ----------
+    centre : (c, 2) int64
+    ring : (c, 8, 2) int64
+        Corners and side midpoints counter-clockwise from the first corner.
+    hanging : (c, 4) bool
+        Sides whose midpoint is a node (a finer neighbour is there).
+
+    Returns
+    -------
+    list of (t, 3, 2) int64
+        Eight arrays, the triangles starting at ring point 0, 1, ... 7.
+    """
+    present = np.ones((len(ring), 8), dtype=bool)
+    present[:, 1::2] = hanging
+    parts = []
+    for k in range(8):
+        nxt = np.full(len(ring), -1)
+        for step in range(7, 0, -1):
+            cand = (k + step) % 8
+            nxt = np.where(present[:, cand], cand, nxt)
+        rows = np.flatnonzero(present[:, k])
+        parts.append(np.stack([centre[rows], ring[rows, k], ring[rows, nxt[rows]]], axis=1))
+    return parts
+
+
+def _numbered_footprint(fine: Lattice, tri_ij: np.ndarray, sizes: np.ndarray) -> Footprint:
+    """Number the lattice nodes the triangles use; triangles (t, 3, 2) of lattice indices become node indices."""
     keys = tri_ij[:, :, 0] * fine.shape[1] + tri_ij[:, :, 1]
     unique_keys, inverse = unique_bounded(keys, fine.n_nodes)
     node_ij = np.column_stack([unique_keys // fine.shape[1], unique_keys % fine.shape[1]])
