@@ -93,14 +93,60 @@ def cast_z_rays(points: np.ndarray, triangles: np.ndarray, lattice: Lattice, que
         Coincident hits (a ray through a shared edge or vertex) are merged.
     """
     n_queries = int(query_grid.max()) + 1 if query_grid.size else 0
-    h = float(lattice.spacing_mm)
-    nx, ny = lattice.shape
+    tri_ids, p, d = _projecting_triangles(points, triangles)
+    owner, ii, jj, q = _lattice_candidates(p, lattice, query_grid)
+    owner, q, z = _heights(p, d, owner, ii, jj, q, lattice)
+    facing = np.where(d[owner] > 0, 1, -1).astype(np.int8)
+    q, z, facing, owner = _merge_coincident(q, z, facing, owner)
+    hits = RayHits(q, z, facing, tri_ids[owner], n_queries)
+    # A way in and a way out at the same height cancel: a ray grazing a silhouette.
+    return drop_close_pairs(hits, HIT_MERGE_MM, require=None)
+
+
+def _projecting_triangles(points: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The triangles that have an area seen along z (no ray crosses the others).
+
+    Returns
+    -------
+    tri_ids : (m',) int64
+        Their indices in ``triangles``.
+    p : (m', 3, 3) float64
+        Their corners (mm).
+    d : (m',) float64
+        Signed doubled area in xy: the z component of the triangle normal.
+    """
     p = points[triangles]  # (m, 3, 3)
-    # Signed doubled area in xy: the z component of the triangle normal.
     d = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 1, 1] - p[:, 0, 1]) * (p[:, 2, 0] - p[:, 0, 0])
     keep = np.abs(d) > 1e-14 * (np.ptp(p[:, :, :2], axis=1).max(axis=1) ** 2 + 1e-300)
-    tri_ids = np.flatnonzero(keep)
-    p, d = p[keep], d[keep]
+    return np.flatnonzero(keep), p[keep], d[keep]
+
+
+def _lattice_candidates(p: np.ndarray, lattice: Lattice,
+                        query_grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(triangle, lattice node) pairs to test: the query nodes within each triangle's outline.
+
+    Rasterised in two expansions: one row per (triangle, lattice column x_i)
+    it spans, then one row per lattice node between the triangle's lowest and
+    highest y on that column (both within ``RAY_EDGE_TOLERANCE_MM``).
+
+    Parameters
+    ----------
+    p : (m, 3, 3) float64
+        Triangle corners (mm).
+    lattice : Lattice
+    query_grid : (nx, ny) int64
+
+    Returns
+    -------
+    owner : (c,) int64
+        Row of ``p``.
+    ii, jj : (c,) int64
+        Lattice node.
+    q : (c,) int64
+        Its query index (nodes without one are left out).
+    """
+    h = float(lattice.spacing_mm)
+    nx, ny = lattice.shape
     lo = (p[:, :, :2].min(axis=1) - lattice.origin) / h
     hi = (p[:, :, :2].max(axis=1) - lattice.origin) / h
     eps = RAY_EDGE_TOLERANCE_MM / h
@@ -110,11 +156,40 @@ def cast_z_rays(points: np.ndarray, triangles: np.ndarray, lattice: Lattice, que
     # First expansion: one row per (triangle, lattice column x_i) it spans.
     owner_i = np.repeat(np.arange(len(p)), wi)
     ii_rows = i0[owner_i] + (np.arange(int(wi.sum())) - np.repeat(np.cumsum(wi) - wi, wi))
-    # The triangle's y extent on the line x = x_i, from its three edges.
-    xg = ii_rows.astype(np.float64)
     pe = (p[owner_i, :, :2] - lattice.origin) / h  # (r, 3, 2) in lattice units
-    ylo = np.full(len(owner_i), np.inf)
-    yhi = np.full(len(owner_i), -np.inf)
+    ylo, yhi = _column_y_extent(pe, ii_rows.astype(np.float64), eps)
+    j0 = np.clip(np.ceil(ylo - eps), 0, ny).astype(np.int64)
+    j1 = np.clip(np.floor(yhi + eps), -1, ny - 1).astype(np.int64)
+    wj = np.maximum(j1 - j0 + 1, 0)
+    # Second expansion: one row per candidate lattice node.
+    row = np.repeat(np.arange(len(owner_i)), wj)
+    owner = owner_i[row]
+    ii = ii_rows[row]
+    jj = j0[row] + (np.arange(int(wj.sum())) - np.repeat(np.cumsum(wj) - wj, wj))
+    q = query_grid[ii, jj]
+    wanted = q >= 0
+    return owner[wanted], ii[wanted], jj[wanted], q[wanted]
+
+
+def _column_y_extent(pe: np.ndarray, xg: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """The triangle's y extent on the line x = x_i, from its three edges.
+
+    Parameters
+    ----------
+    pe : (r, 3, 2) float64
+        Triangle corners in lattice units.
+    xg : (r,) float64
+        The column x_i of each row (lattice units).
+    eps : float
+        Edge tolerance (lattice units).
+
+    Returns
+    -------
+    ylo, yhi : (r,) float64
+        Lowest and highest y (lattice units); +inf and -inf where no edge spans x_i.
+    """
+    ylo = np.full(len(pe), np.inf)
+    yhi = np.full(len(pe), -np.inf)
     for a, b in ((0, 1), (1, 2), (2, 0)):
         xa, ya, xb, yb = pe[:, a, 0], pe[:, a, 1], pe[:, b, 0], pe[:, b, 1]
         spans = (np.minimum(xa, xb) <= xg + eps) & (xg - eps <= np.maximum(xa, xb))
@@ -126,18 +201,30 @@ def cast_z_rays(points: np.ndarray, triangles: np.ndarray, lattice: Lattice, que
         y_hi = np.where(flat, np.maximum(ya, yb), y_at)
         ylo = np.where(spans, np.minimum(ylo, y_lo), ylo)
         yhi = np.where(spans, np.maximum(yhi, y_hi), yhi)
-    j0 = np.clip(np.ceil(ylo - eps), 0, ny).astype(np.int64)
-    j1 = np.clip(np.floor(yhi + eps), -1, ny - 1).astype(np.int64)
-    wj = np.maximum(j1 - j0 + 1, 0)
-    # Second expansion: one row per candidate lattice node.
-    row = np.repeat(np.arange(len(owner_i)), wj)
-    owner = owner_i[row]
-    ii = ii_rows[row]
-    jj = j0[row] + (np.arange(int(wj.sum())) - np.repeat(np.cumsum(wj) - wj, wj))
-    q = query_grid[ii, jj]
-    wanted = q >= 0
-    owner, ii, jj, q = owner[wanted], ii[wanted], jj[wanted], q[wanted]
+    return ylo, yhi
 
+
+def _heights(p: np.ndarray, d: np.ndarray, owner: np.ndarray, ii: np.ndarray, jj: np.ndarray, q: np.ndarray,
+             lattice: Lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Heights of the triangles' planes at the candidate nodes inside them (the paper's step 4, eq. 4).
+
+    Parameters
+    ----------
+    p : (m, 3, 3) float64
+    d : (m,) float64
+        As :func:`_projecting_triangles` gives them.
+    owner, ii, jj, q : (c,) int64
+        As :func:`_lattice_candidates` gives them.
+    lattice : Lattice
+
+    Returns
+    -------
+    owner, q : (h,) int64
+        Row of ``p`` and query index of each hit.
+    z : (h,) float64
+        Its height (mm), in float64.
+    """
+    h = float(lattice.spacing_mm)
     x = lattice.origin[0] + ii * h
     y = lattice.origin[1] + jj * h
     a, b, c = p[owner, 0], p[owner, 1], p[owner, 2]
@@ -150,21 +237,23 @@ def cast_z_rays(points: np.ndarray, triangles: np.ndarray, lattice: Lattice, que
     scale = np.sqrt(np.abs(dd))
     tol = RAY_EDGE_TOLERANCE_MM / np.maximum(scale, 1e-300)
     inside = (l0 >= -tol) & (l1 >= -tol) & (l2 >= -tol)
-    owner, q = owner[inside], q[inside]
-    l0, l1, l2 = l0[inside], l1[inside], l2[inside]
-    z = l0 * a[inside, 2] + l1 * b[inside, 2] + l2 * c[inside, 2]
-    facing = np.where(d[owner] > 0, 1, -1).astype(np.int8)
+    z = l0[inside] * a[inside, 2] + l1[inside] * b[inside, 2] + l2[inside] * c[inside, 2]
+    return owner[inside], q[inside], z
 
+
+def _merge_coincident(q: np.ndarray, z: np.ndarray, facing: np.ndarray,
+                      owner: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Hits sorted by query then z, with those of one ray through a shared edge or vertex merged.
+
+    Two consecutive hits of a ray are one when they have the same facing and
+    lie within ``HIT_MERGE_MM`` of each other; the first is kept.
+    """
     order = np.lexsort((z, q))
     q, z, facing, owner = q[order], z[order], facing[order], owner[order]
-    # Merge hits of one ray through a shared edge or vertex (same z, same facing).
     same = np.zeros(len(q), dtype=bool)
     if len(q) > 1:
         same[1:] = (q[1:] == q[:-1]) & (np.abs(z[1:] - z[:-1]) <= HIT_MERGE_MM) & (facing[1:] == facing[:-1])
-    q, z, facing, owner = q[~same], z[~same], facing[~same], owner[~same]
-    hits = RayHits(q, z, facing, tri_ids[owner], n_queries)
-    # A way in and a way out at the same height cancel: a ray grazing a silhouette.
-    return drop_close_pairs(hits, HIT_MERGE_MM, require=None)
+    return q[~same], z[~same], facing[~same], owner[~same]
 
 
 def cast_z_rays_each(surfaces, lattice: Lattice, query_grid: np.ndarray) -> list:
