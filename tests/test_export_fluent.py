@@ -162,7 +162,7 @@ def test_faces_in_two_sets_are_refused(tmp_path):
 
 
 def test_hex_and_decimal_formatters_round_trip():
-    from mesher.export.fluent import decimal_lines, hex_lines
+    from mesher.export.ascii_tables import decimal_lines, hex_lines
 
     rng = np.random.default_rng(7)
     ids = rng.integers(0, 2**24, size=(1000, 5))
@@ -177,7 +177,7 @@ def test_hex_and_decimal_formatters_round_trip():
 @pytest.mark.parametrize("magnitude", [0.5, 9.5, 99.0, 5000.0, 3e7])
 def test_decimal_formatter_aligns_every_width(magnitude):
     """Any number of integer digits: columns line up, signs and rounding are exact."""
-    from mesher.export.fluent import decimal_lines
+    from mesher.export.ascii_tables import decimal_lines
 
     rng = np.random.default_rng(3)
     values = rng.uniform(-magnitude, magnitude, (400, 3))
@@ -190,7 +190,7 @@ def test_decimal_formatter_aligns_every_width(magnitude):
 def test_write_in_order_keeps_the_order_and_raises():
     import io
 
-    from mesher.export.fluent import write_in_order
+    from mesher.export.ascii_tables import write_in_order
 
     out = io.BytesIO()
     write_in_order(out, [b"a", lambda: b"b", b"c"] + [lambda i=i: b"%d" % i for i in range(20)], ahead=2)
