@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import functools
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -143,25 +144,40 @@ def write_fluent(mesh: VolumeMesh, path: Path) -> None:
     topo = mesh.topology
     if topo.overused:
         raise ExportError(f"{topo.overused} faces are shared by more than two wedges; the mesh is not conforming")
-    n_tri = len(topo.tri_nodes)
-    n_cells = mesh.n_cells
+    cell_id, cell_sections, zone_entries = _cell_zones(mesh)
+    owner = np.concatenate([topo.tri_owner, topo.quad_owner])
+    neighbour = np.concatenate([topo.tri_neighbour, topo.quad_neighbour])
+    boundary = neighbour < 0
+    groups = _face_zones(mesh, topo, owner, boundary)
+    used_names = [g[3] for g in groups] + [e[2] for e in zone_entries]
+    if len(set(used_names)) != len(used_names):
+        raise ExportError(f"zone names collide after cleaning for Fluent: {', '.join(used_names)}")
+    face_lines = _FaceLines(owner, neighbour, boundary, cell_id, hex_width(max(mesh.n_points, mesh.n_cells)))
+    with open(path, "wb") as out:
+        write_in_order(out, _pieces(mesh, topo, cell_sections, groups, zone_entries, face_lines))
 
-    # Cells: one contiguous range per zone.
+
+def _cell_zones(mesh: VolumeMesh) -> tuple[np.ndarray, list, list]:
+    """Cell numbers and cell zones: one contiguous range of cells per zone.
+
+    Returns
+    -------
+    cell_id : (k,) int
+        Fluent's 1-based number of each cell.
+    cell_sections : list of (zone id, first, last)
+        One per zone with cells; zone ids from 2 (1 is the nodes).
+    zone_entries : list of (zone id, type name, name)
+        Their entries of section 45.
+    """
+    n_cells = mesh.n_cells
     cell_order = np.argsort(mesh.cell_zone, kind="stable")
     cell_id = np.empty(n_cells, dtype=index_dtype(0, n_cells + 1))
     cell_id[cell_order] = np.arange(1, n_cells + 1)
     del cell_order
     zone_counts = np.bincount(mesh.cell_zone, minlength=len(mesh.zone_names))
-
-    owner = np.concatenate([topo.tri_owner, topo.quad_owner])
-    neighbour = np.concatenate([topo.tri_neighbour, topo.quad_neighbour])
-    boundary = neighbour < 0
-    set_of_face, set_names = _assign_face_sets(mesh, topo, n_tri)
-
-    # Zone ids: nodes 1, cell zones, interior zones, face-set zones, leftovers.
-    zone_entries = []  # (id, type name, name) for section 45
-    next_id = 2
+    zone_entries = []
     cell_sections = []
+    next_id = 2
     first = 1
     for zone, count in enumerate(zone_counts):
         if count == 0:
@@ -170,9 +186,35 @@ def write_fluent(mesh: VolumeMesh, path: Path) -> None:
         zone_entries.append((next_id, "fluid", fluent_name(mesh.zone_names[zone])))
         first += count
         next_id += 1
+    return cell_id, cell_sections, zone_entries
 
-    # Face zone of every face, as (bc code, type, name) groups.
-    groups = []  # (face indices, bc code, type name, zone name)
+
+def _face_zones(mesh: VolumeMesh, topo, owner: np.ndarray, boundary: np.ndarray) -> list[tuple]:
+    """The face zone of every face, as groups in file order (module docstring, Zones).
+
+    Parameters
+    ----------
+    mesh : VolumeMesh
+    topo : FaceTopology
+        ``mesh.topology``; faces are numbered triangles first, then quads.
+    owner : (f,) int
+        Owner cell of every face.
+    boundary : (f,) bool
+        Faces with no neighbour.
+
+    Returns
+    -------
+    list of (face indices, bc code, type name, zone name)
+        Interior faces in no set per zone, then the face sets, then the
+        boundary faces in no set.
+
+    Raises
+    ------
+    ExportError
+        A face set shares faces with another, or mixes boundary and interior faces.
+    """
+    set_of_face, set_names = _assign_face_sets(mesh, topo, len(topo.tri_nodes))
+    groups = []
     free_interior = (~boundary) & (set_of_face < 0)
     zone_type = np.int8 if len(mesh.zone_names) < 128 else np.int64
     owner_zone = mesh.cell_zone.astype(zone_type)[owner]
@@ -206,61 +248,94 @@ def write_fluent(mesh: VolumeMesh, path: Path) -> None:
     del set_of_face
     if len(leftover):
         groups.append((leftover, *BC_WALL, "unassigned-boundary"))
-    used_names = [g[3] for g in groups] + [e[2] for e in zone_entries]
-    if len(set(used_names)) != len(used_names):
-        raise ExportError(f"zone names collide after cleaning for Fluent: {', '.join(used_names)}")
+    return groups
 
-    # Face rows: Fluent's right-hand normal points into c0. Our nodes run outward
-    # from the owner, i.e. toward the neighbour: interior faces keep their order
-    # with c0 = neighbour, c1 = owner; boundary faces are reversed, c0 = owner, c1 = 0.
-    n_points = mesh.n_points
-    id_width = hex_width(max(n_points, n_cells))
 
-    def face_text(faces, nodes, size, offset):
-        """The lines of some faces of one shape (``faces`` index ``nodes``)."""
+@dataclass(frozen=True)
+class _FaceLines:
+    """Formats the lines of faces: ``c`` (3 or 4), the nodes, then cells ``c0 c1``, all hex.
+
+    Fluent's right-hand normal points into c0. Our nodes run outward from the
+    owner, i.e. toward the neighbour: interior faces keep their order with
+    c0 = neighbour, c1 = owner; boundary faces are reversed, c0 = owner, c1 = 0.
+
+    Attributes
+    ----------
+    owner, neighbour : (f,) int
+        Cells of every face (neighbour -1 on the boundary).
+    boundary : (f,) bool
+    cell_id : (k,) int
+        Fluent's number of each cell.
+    id_width : int
+        Hex digits of every number.
+    """
+
+    owner: np.ndarray
+    neighbour: np.ndarray
+    boundary: np.ndarray
+    cell_id: np.ndarray
+    id_width: int
+
+    def __call__(self, faces: np.ndarray, nodes: np.ndarray, size: int, offset: int) -> bytes:
+        """The lines of some faces of one shape (``faces`` index ``nodes``; face ``faces + offset`` overall)."""
         global_faces = faces.astype(np.int64) + offset
-        flip = boundary[global_faces]
+        flip = self.boundary[global_faces]
         table = np.empty((len(faces), size + 2), dtype=np.int64)
         rows = nodes[faces] + 1
         table[:, :size] = np.where(flip[:, None], rows[:, ::-1], rows)
-        own_id = cell_id[owner[global_faces]]
-        table[:, size] = np.where(flip, own_id, cell_id[np.maximum(neighbour[global_faces], 0)])
+        own_id = self.cell_id[self.owner[global_faces]]
+        table[:, size] = np.where(flip, own_id, self.cell_id[np.maximum(self.neighbour[global_faces], 0)])
         table[:, size + 1] = np.where(flip, 0, own_id)
-        return hex_lines(table, id_width, prefix=b"%d " % size)
+        return hex_lines(table, self.id_width, prefix=b"%d " % size)
 
-    def pieces():
-        """The file in order: bytes, or callables that format a chunk of it."""
-        nonlocal next_id
-        yield b'(0 "pentamesh layered wedge mesh, units mm")\n(2 3)\n'
-        yield f"(10 (0 1 {n_points:x} 0 3))\n".encode()
-        yield f"(10 (1 1 {n_points:x} 1 3)(\n".encode()
-        points = np.asarray(mesh.points)
-        for start in range(0, n_points, CHUNK_ROWS):
-            yield functools.partial(decimal_lines, points[start:start + CHUNK_ROWS])
+
+def _pieces(mesh: VolumeMesh, topo, cell_sections: list, groups: list, zone_entries: list,
+            face_lines: _FaceLines):
+    """The file in order: bytes, or callables that format a chunk of it (for :func:`write_in_order`).
+
+    Parameters
+    ----------
+    mesh : VolumeMesh
+    topo : FaceTopology
+        ``mesh.topology``.
+    cell_sections, zone_entries : list
+        As :func:`_cell_zones` gives them.
+    groups : list
+        As :func:`_face_zones` gives them; face zones take the zone ids after
+        the cell zones, in this order.
+    face_lines : _FaceLines
+    """
+    n_tri = len(topo.tri_nodes)
+    n_points = mesh.n_points
+    zone_entries = list(zone_entries)
+    next_id = 2 + len(cell_sections)
+    yield b'(0 "pentamesh layered wedge mesh, units mm")\n(2 3)\n'
+    yield f"(10 (0 1 {n_points:x} 0 3))\n".encode()
+    yield f"(10 (1 1 {n_points:x} 1 3)(\n".encode()
+    points = np.asarray(mesh.points)
+    for start in range(0, n_points, CHUNK_ROWS):
+        yield functools.partial(decimal_lines, points[start:start + CHUNK_ROWS])
+    yield b"))\n"
+    yield f"(12 (0 1 {mesh.n_cells:x} 0))\n".encode()
+    for zone_id, lo, hi in cell_sections:
+        yield f"(12 ({zone_id:x} {lo:x} {hi:x} 1 6))\n".encode()
+    yield f"(13 (0 1 {topo.n_faces:x} 0))\n".encode()
+    face_first = 1
+    for members, code, type_name, name in groups:
+        zone_id = next_id
+        next_id += 1
+        tris = members[members < n_tri]
+        quads = members[members >= n_tri] - n_tri
+        count = len(members)
+        yield f"(13 ({zone_id:x} {face_first:x} {face_first + count - 1:x} {code:x} 0)(\n".encode()
+        face_first += count
+        for faces, nodes, size, offset in ((tris, topo.tri_nodes, 3, 0), (quads, topo.quad_nodes, 4, n_tri)):
+            for start in range(0, len(faces), CHUNK_ROWS):
+                yield functools.partial(face_lines, faces[start:start + CHUNK_ROWS], nodes, size, offset)
         yield b"))\n"
-        yield f"(12 (0 1 {n_cells:x} 0))\n".encode()
-        for zone_id, lo, hi in cell_sections:
-            yield f"(12 ({zone_id:x} {lo:x} {hi:x} 1 6))\n".encode()
-        yield f"(13 (0 1 {topo.n_faces:x} 0))\n".encode()
-        face_first = 1
-        for members, code, type_name, name in groups:
-            zone_id = next_id
-            next_id += 1
-            tris = members[members < n_tri]
-            quads = members[members >= n_tri] - n_tri
-            count = len(members)
-            yield f"(13 ({zone_id:x} {face_first:x} {face_first + count - 1:x} {code:x} 0)(\n".encode()
-            face_first += count
-            for faces, nodes, size, offset in ((tris, topo.tri_nodes, 3, 0), (quads, topo.quad_nodes, 4, n_tri)):
-                for start in range(0, len(faces), CHUNK_ROWS):
-                    yield functools.partial(face_text, faces[start:start + CHUNK_ROWS], nodes, size, offset)
-            yield b"))\n"
-            zone_entries.append((zone_id, type_name, name))
-        for zone_id, type_name, name in zone_entries:
-            yield f"(45 ({zone_id} {type_name} {name})())\n".encode()
-
-    with open(path, "wb") as out:
-        write_in_order(out, pieces())
+        zone_entries.append((zone_id, type_name, name))
+    for zone_id, type_name, name in zone_entries:
+        yield f"(45 ({zone_id} {type_name} {name})())\n".encode()
 
 
 register_format("fluent", (".msh",), write_fluent, "Fluent mesh, ASCII, face-based, with zones", default=False)
