@@ -25,7 +25,7 @@ from .surface import Surface
 #: Keys of ``areas_mm2`` that are not areas left out.
 _NOT_LEFT_OUT = ("meshed", "segment_k")
 
-#: Reasons shown without their ``columns_`` prefix, and those not shown (outside either surface).
+#: Reasons not shown: columns outside either surface's projection.
 _QUIET_REASONS = ("no_surface1", "no_surface2")
 
 
@@ -88,10 +88,8 @@ class MeshReport(Mapping):
         return {**out, **self.details}
 
     def left_out_mm2(self) -> dict:
-        """``{reason: mm^2}`` of the areas left out, largest first, zeros dropped."""
-        left = {(k[len("columns_"):] if k.startswith("columns_") else k): float(v)
-                for k, v in self.areas_mm2.items() if k not in _NOT_LEFT_OUT}
-        return dict(sorted(((k, v) for k, v in left.items() if v > 0), key=lambda kv: -kv[1]))
+        """``{reason: mm^2}`` of the areas left out (:func:`left_out`)."""
+        return left_out(self.areas_mm2)
 
     def with_seconds(self, before: dict | None = None, after: dict | None = None) -> "MeshReport":
         """The report with more stages timed (e.g. ``load`` before, ``export`` after)."""
@@ -110,6 +108,18 @@ class MeshReport(Mapping):
 
     def __len__(self):
         return len(self.as_dict())
+
+
+def left_out(areas_mm2: dict) -> dict:
+    """``{reason: mm^2}`` of the areas a report's ``areas_mm2`` says were left out, largest first.
+
+    Zeros are dropped, and so are the columns outside either surface's
+    projection (``no_surface1``, ``no_surface2``): Segment K reaches past a
+    surface there, nothing was lost. ``columns_`` prefixes are dropped.
+    """
+    left = {(k[len("columns_"):] if k.startswith("columns_") else k): float(v)
+            for k, v in areas_mm2.items() if k not in _NOT_LEFT_OUT}
+    return dict(sorted(((k, v) for k, v in left.items() if v > 0 and k not in _QUIET_REASONS), key=lambda kv: -kv[1]))
 
 
 def surface_summary(surface: Surface) -> dict:
@@ -206,8 +216,7 @@ def summary_lines(report, output: str | None = None, fmt: str | None = None) -> 
         lines.append(f"respirator lowered by up to {limit['max_lowered_mm']:.2f} mm along z "
                      f"({limit['max_lowered_across_mm']:.2f} mm across the wall) in {limit['columns_lowered']:,} columns "
                      f"where it was steeper than slope {limit['max_wall_slope']:g} (--keep-steep-walls: as found)")
-    left = {(k[len("columns_"):] if k.startswith("columns_") else k): v for k, v in a.items()
-            if k not in _NOT_LEFT_OUT and v > 0 and not k.endswith(_QUIET_REASONS)}
+    left = left_out(a)
     if left:
         lines.append("left out (mm^2): " + ", ".join(f"{k} {v:.0f}" for k, v in left.items()))
     if "thickness_mm" in r:
