@@ -34,6 +34,7 @@ coordinates use ``%.17g`` so every float64 reads back exactly.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -120,10 +121,6 @@ def write_gmsh41(mesh: VolumeMesh, path: Path) -> None:
     path : Path
         File to write.
     """
-    points = mesh.points
-    n_points, n_cells = mesh.n_points, mesh.n_cells
-    zone_tags, set_tags = gmsh_physical_tags(mesh)
-
     zones = [z for z in range(len(mesh.zone_names)) if (mesh.cell_zone == z).any()]
     cells_of = {z: np.flatnonzero(mesh.cell_zone == z) for z in zones}
     sets = []  # (set index, name, triangles, quads, owner cells)
@@ -131,32 +128,69 @@ def write_gmsh41(mesh: VolumeMesh, path: Path) -> None:
         tris, quads = mesh.face_nodes(name)
         if len(tris) + len(quads):
             sets.append((j, name, tris, quads, np.asarray(mesh.face_sets[name])[:, 0]))
-
-    # Node classification (module docstring). Entities are assigned from the
-    # last to the first, so the first one that holds a node keeps it.
-    zone_nodes = {z: _node_mask(n_points, mesh.wedges[cells_of[z]]) for z in zones}
-    set_nodes = {j: _node_mask(n_points, np.concatenate([t.ravel(), q.ravel()])) for j, _, t, q, _ in sets}
-    entity_dim = np.full(n_points, 3, dtype=np.int64)
-    entity_tag = np.full(n_points, zones[0] + 1, dtype=np.int64)
-    for z in reversed(zones):
-        entity_tag[zone_nodes[z]] = z + 1
-    for j in reversed(list(set_nodes)):
-        entity_dim[set_nodes[j]] = 2
-        entity_tag[set_nodes[j]] = j + 1
-    # Volume blocks first, then surfaces; ascending node tags within a block.
-    node_order = np.argsort((3 - entity_dim) * (n_points + len(mesh.face_sets) + len(mesh.zone_names) + 1)
-                            + entity_tag, kind="stable")
-
-    bounded_by = {z: [] for z in zones}
-    for j, name, tris, quads, owners in sets:
-        touching = set(np.unique(mesh.cell_zone[owners]).tolist())
-        if mesh.face_set_kinds.get(name) == "interface" or name.startswith("interface"):
-            touching |= _zones_sharing(mesh, [tris, quads], owners)
-        for z in sorted(touching & set(zones)):
-            bounded_by[z].append(j + 1)
-
+    nodes = _NodeEntities.of(mesh, zones, cells_of, sets)
     out = ["$MeshFormat\n4.1 0 8\n$EndMeshFormat\n"]
+    out += _physical_names_section(mesh, zones, sets)
+    out += _entities_section(mesh, zones, sets, nodes)
+    out += _nodes_section(mesh.points, nodes)
+    out += _elements_section(mesh, zones, cells_of, sets)
+    with open(path, "w", encoding="utf-8", newline="\n") as f:
+        f.writelines(out)
 
+
+@dataclass(frozen=True)
+class _NodeEntities:
+    """The entity each node belongs to (module docstring, Nodes).
+
+    Attributes
+    ----------
+    zone_nodes : dict of int to (n,) bool
+        Nodes used by the wedges of each zone.
+    set_nodes : dict of int to (n,) bool
+        Nodes of the faces of each face set (by set index).
+    entity_dim : (n,) int64
+        3 for a volume, 2 for a surface.
+    entity_tag : (n,) int64
+        Zone index + 1 or set index + 1.
+    node_order : (n,) int64
+        Nodes by block: volume blocks first, then surfaces; ascending node
+        tags within a block.
+    """
+
+    zone_nodes: dict
+    set_nodes: dict
+    entity_dim: np.ndarray
+    entity_tag: np.ndarray
+    node_order: np.ndarray
+
+    @classmethod
+    def of(cls, mesh: VolumeMesh, zones: list, cells_of: dict, sets: list) -> "_NodeEntities":
+        """Classify the nodes of ``mesh``: entities are assigned from the last
+        to the first, so the first one that holds a node keeps it."""
+        n_points = mesh.n_points
+        zone_nodes = {z: _node_mask(n_points, mesh.wedges[cells_of[z]]) for z in zones}
+        set_nodes = {j: _node_mask(n_points, np.concatenate([t.ravel(), q.ravel()])) for j, _, t, q, _ in sets}
+        entity_dim = np.full(n_points, 3, dtype=np.int64)
+        entity_tag = np.full(n_points, zones[0] + 1, dtype=np.int64)
+        for z in reversed(zones):
+            entity_tag[zone_nodes[z]] = z + 1
+        for j in reversed(list(set_nodes)):
+            entity_dim[set_nodes[j]] = 2
+            entity_tag[set_nodes[j]] = j + 1
+        node_order = np.argsort((3 - entity_dim) * (n_points + len(mesh.face_sets) + len(mesh.zone_names) + 1)
+                                + entity_tag, kind="stable")
+        return cls(zone_nodes, set_nodes, entity_dim, entity_tag, node_order)
+
+
+def _physical_names_section(mesh: VolumeMesh, zones: list, sets: list) -> list[str]:
+    """``$PhysicalNames``: the zones (dim 3) and face sets (dim 2) that have cells or faces.
+
+    Raises
+    ------
+    ExportError
+        A name that Gmsh cannot hold (empty, a double quote or a line break).
+    """
+    zone_tags, set_tags = gmsh_physical_tags(mesh)
     names = [(3, zone_tags[z], mesh.zone_names[z]) for z in zones]
     names += [(2, set_tags[j], name) for j, name, *_ in sets]
     for _, _, name in names:
@@ -164,50 +198,70 @@ def write_gmsh41(mesh: VolumeMesh, path: Path) -> None:
         if not name or any(c in name for c in '"\r\n'):
             raise ExportError(f"zone or face set name {name!r} cannot be written to Gmsh; "
                               "expected a non-empty name without double quotes or line breaks")
-    out.append(f"$PhysicalNames\n{len(names)}\n")
+    out = [f"$PhysicalNames\n{len(names)}\n"]
     out.extend(f'{dim} {tag} "{name}"\n' for dim, tag, name in names)
     out.append("$EndPhysicalNames\n")
+    return out
 
-    out.append(f"$Entities\n0 0 {len(sets)} {len(zones)}\n")
+
+def _entities_section(mesh: VolumeMesh, zones: list, sets: list, nodes: _NodeEntities) -> list[str]:
+    """``$Entities``: a surface per face set, a volume per zone bounded by the sets on it."""
+    zone_tags, set_tags = gmsh_physical_tags(mesh)
+    points = mesh.points
+    bounded_by = {z: [] for z in zones}
+    for j, name, tris, quads, owners in sets:
+        touching = set(np.unique(mesh.cell_zone[owners]).tolist())
+        if mesh.face_set_kinds.get(name) == "interface" or name.startswith("interface"):
+            touching |= _zones_sharing(mesh, [tris, quads], owners)
+        for z in sorted(touching & set(zones)):
+            bounded_by[z].append(j + 1)
+    out = [f"$Entities\n0 0 {len(sets)} {len(zones)}\n"]
     for j, *_ in sets:
-        out.append(f"{j + 1} {_bbox(points[set_nodes[j]])} 1 {set_tags[j]} 0\n")
+        out.append(f"{j + 1} {_bbox(points[nodes.set_nodes[j]])} 1 {set_tags[j]} 0\n")
     for z in zones:
         bounds = bounded_by[z]
-        out.append(f"{z + 1} {_bbox(points[zone_nodes[z]])} 1 {zone_tags[z]} "
+        out.append(f"{z + 1} {_bbox(points[nodes.zone_nodes[z]])} 1 {zone_tags[z]} "
                    f"{len(bounds)}{''.join(f' {b}' for b in bounds)}\n")
     out.append("$EndEntities\n")
+    return out
 
-    # Node blocks: consecutive runs of one (dim, tag) in node_order.
-    keys = entity_dim[node_order] * (1 << 32) + entity_tag[node_order]
+
+def _nodes_section(points: np.ndarray, nodes: _NodeEntities) -> list[str]:
+    """``$Nodes``: one block per consecutive run of one (dim, tag) in the node order."""
+    n_points = len(points)
+    node_order = nodes.node_order
+    keys = nodes.entity_dim[node_order] * (1 << 32) + nodes.entity_tag[node_order]
     starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
     ends = np.r_[starts[1:], n_points]
-    out.append(f"$Nodes\n{len(starts)} {n_points} 1 {n_points}\n")
+    out = [f"$Nodes\n{len(starts)} {n_points} 1 {n_points}\n"]
     for s, e in zip(starts, ends):
         block = node_order[s:e]
-        out.append(f"{entity_dim[block[0]]} {entity_tag[block[0]]} 0 {e - s}\n")
+        out.append(f"{nodes.entity_dim[block[0]]} {nodes.entity_tag[block[0]]} 0 {e - s}\n")
         out.append(_rows("%d\n", (block + 1)[:, None]))
         out.append(_rows("%.17g %.17g %.17g\n", points[block]))
     out.append("$EndNodes\n")
+    return out
 
+
+def _elements_section(mesh: VolumeMesh, zones: list, cells_of: dict, sets: list) -> list[str]:
+    """``$Elements``: the wedges of each zone (tags ``cell + 1``), then the faces of each set."""
     blocks = []  # (dim, entity tag, type, element tags, node indices)
     for z in zones:
         cells = cells_of[z]
         blocks.append((3, z + 1, PRISM, cells + 1, mesh.wedges[cells]))
-    next_tag = n_cells + 1
+    next_tag = mesh.n_cells + 1
     for j, _, tris, quads, _ in sets:
         for kind, nodes in ((TRIANGLE, tris), (QUAD, quads)):
             if len(nodes):
                 blocks.append((2, j + 1, kind, np.arange(next_tag, next_tag + len(nodes)), nodes))
                 next_tag += len(nodes)
     n_elements = next_tag - 1
-    out.append(f"$Elements\n{len(blocks)} {n_elements} 1 {n_elements}\n")
+    out = [f"$Elements\n{len(blocks)} {n_elements} 1 {n_elements}\n"]
     for dim, tag, kind, element_tags, nodes in blocks:
         out.append(f"{dim} {tag} {kind} {len(nodes)}\n")
         out.append(_int_rows(np.column_stack([element_tags, nodes + 1])))
     out.append("$EndElements\n")
-
-    with open(path, "w", encoding="utf-8", newline="\n") as f:
-        f.writelines(out)
+    return out
 
 
 register_format(
