@@ -67,11 +67,39 @@ def write_vtu_raw(path: Path, points: np.ndarray, cells: np.ndarray, cell_type: 
         A cell data array does not hold one value per cell, a field data
         array is empty or not one-dimensional, or the comment holds ``--``.
     """
-    n, (k, m) = len(points), cells.shape
+    n, (k, _) = len(points), cells.shape
     if "--" in comment or comment.endswith("-"):
         raise ValueError(f"XML comment {comment!r} holds '--' or ends with '-'; expected neither")
+    sections = _sections(points, cells, cell_type, cell_data, field_data or {})
+    header = _header(sections, n, k, comment)
+    with open(path, "wb") as out:
+        out.write(header.encode("utf-8"))
+        for arrays in sections.values():
+            for _, array, _ in arrays:
+                out.write(np.uint64(array.nbytes).tobytes())
+                out.write(memoryview(array).cast("B"))
+        out.write(b"\n</AppendedData>\n</VTKFile>\n")
+
+
+def _sections(points: np.ndarray, cells: np.ndarray, cell_type: int, cell_data: dict,
+              field_data: dict) -> dict[str, list]:
+    """The arrays of each XML section, in the order their data is appended.
+
+    Returns
+    -------
+    dict of str to list of (name, array, components)
+        ``FieldData``, ``Points``, ``Cells`` and ``CellData``, each array
+        contiguous and little-endian.
+
+    Raises
+    ------
+    ValueError
+        A cell data array does not hold one value per cell, or a field data
+        array is empty or not one-dimensional.
+    """
+    n, (k, m) = len(points), cells.shape
     index = np.dtype(index_dtype(max(n, k * m), 0))
-    arrays = [("Points", np.ascontiguousarray(points, dtype="<f8"), 3)]
+    point_arrays = [("Points", np.ascontiguousarray(points, dtype="<f8"), 3)]
     cell_arrays = [
         ("connectivity", np.ascontiguousarray(cells, dtype=index), 1),
         ("offsets", np.arange(m, k * m + 1, m, dtype=index), 1),
@@ -81,44 +109,40 @@ def write_vtu_raw(path: Path, points: np.ndarray, cells: np.ndarray, cell_type: 
     for name, array, _ in data_arrays:
         if array.shape != (k,):
             raise ValueError(f"cell data {name!r} has shape {array.shape}; expected ({k},), one value per cell")
-    field_arrays = [(name, _little_endian(values), 1) for name, values in (field_data or {}).items()]
+    field_arrays = [(name, _little_endian(values), 1) for name, values in field_data.items()]
     for name, array, _ in field_arrays:
         if array.ndim != 1 or len(array) == 0:
             raise ValueError(f"field data {name!r} has shape {array.shape}; expected (j,) with j >= 1")
-    offset = 0
-    tags = []
     # Appended blocks go in the order of the tags; field data comes first in the XML.
-    blocks = field_arrays + arrays + cell_arrays + data_arrays
-    for position, (name, array, components) in enumerate(blocks):
-        # Scalars leave NumberOfComponents out: meshio reads an explicit 1 as (k, 1).
-        count = f' NumberOfComponents="{components}"' if components > 1 else ""
-        # VTK needs the tuple count of field data (it has no Piece to take it from).
-        tuples = f' NumberOfTuples="{len(array)}"' if position < len(field_arrays) else ""
-        tags.append(f'<DataArray type="{_VTK_TYPES[array.dtype]}" Name={quoted(name)}{count}{tuples} '
-                    f'format="appended" offset="{offset}"/>')
-        offset += 8 + array.nbytes
-    n_field, n_point_tags, n_cell_tags = len(field_arrays), len(arrays), len(cell_arrays)
-    point_start = n_field
-    cell_start = point_start + n_point_tags
-    data_start = cell_start + n_cell_tags
-    header = "\n".join([
+    return {"FieldData": field_arrays, "Points": point_arrays, "Cells": cell_arrays, "CellData": data_arrays}
+
+
+def _header(sections: dict, n: int, k: int, comment: str) -> str:
+    """The XML before the appended data: a ``DataArray`` tag per array with its offset into the data."""
+    offset = 0
+    tags = {}
+    for section, arrays in sections.items():
+        tags[section] = []
+        for name, array, components in arrays:
+            # Scalars leave NumberOfComponents out: meshio reads an explicit 1 as (k, 1).
+            count = f' NumberOfComponents="{components}"' if components > 1 else ""
+            # VTK needs the tuple count of field data (it has no Piece to take it from).
+            tuples = f' NumberOfTuples="{len(array)}"' if section == "FieldData" else ""
+            tags[section].append(f'<DataArray type="{_VTK_TYPES[array.dtype]}" Name={quoted(name)}{count}{tuples} '
+                                 f'format="appended" offset="{offset}"/>')
+            offset += 8 + array.nbytes
+    return "\n".join([
         '<?xml version="1.0"?>',
         '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" header_type="UInt64">',
         f"<!--{comment}-->",
         "<UnstructuredGrid>",
-        *(["<FieldData>", *tags[:n_field], "</FieldData>"] if n_field else []),
+        *(["<FieldData>", *tags["FieldData"], "</FieldData>"] if tags["FieldData"] else []),
         f'<Piece NumberOfPoints="{n}" NumberOfCells="{k}">',
-        "<Points>", *tags[point_start:cell_start], "</Points>",
-        "<Cells>", *tags[cell_start:data_start], "</Cells>",
-        "<CellData>", *tags[data_start:], "</CellData>",
+        "<Points>", *tags["Points"], "</Points>",
+        "<Cells>", *tags["Cells"], "</Cells>",
+        "<CellData>", *tags["CellData"], "</CellData>",
         "</Piece>",
         "</UnstructuredGrid>",
         '<AppendedData encoding="raw">',
         "_",
     ])
-    with open(path, "wb") as out:
-        out.write(header.encode("utf-8"))
-        for _, array, _ in blocks:
-            out.write(np.uint64(array.nbytes).tobytes())
-            out.write(memoryview(array).cast("B"))
-        out.write(b"\n</AppendedData>\n</VTKFile>\n")
