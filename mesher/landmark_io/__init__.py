@@ -163,6 +163,37 @@ def read_landmarks(path, surface: Surface, table: DepthTable | None = None, temp
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:
         raise ParameterError(f"{where}: duplicate landmark names: {', '.join(duplicates)}; expected each once")
+    codes, sides, depths, sds, sources = _codes_sides_depths(records, table, template, where)
+    points = np.array([r["point"] if r.get("point_mm") else r["point"] * scale for r in records])
+    exact = [r for r in records if "triangle" in r]
+    if len(exact) == len(records) and _triangles_fit(records, surface, points):
+        items = [dict(name=r["name"], code=c, triangle=r["triangle"], barycentric=r["barycentric"],
+                      position=list(p), depth_mm=d, sd_mm=s, source=src, side=sd_)
+                 for r, c, p, d, s, src, sd_ in zip(records, codes, points, depths, sds, sources, sides)]
+        return LandmarkSet.from_list(items, surface, where)
+    try:
+        return snap_landmarks(surface, names, points, depths, codes=codes, sd=sds, sources=sources, sides=sides,
+                              max_distance_mm=max_distance_mm, where=where)
+    except SurfaceError as exc:
+        hint = _off_surface_hint(records, surface, points, units, scale, max_distance_mm)
+        if not hint:
+            raise
+        raise SurfaceError(f"{exc}. {hint}") from None
+
+
+def _codes_sides_depths(records, table: DepthTable | None, template: Template, where: str) -> tuple[list, ...]:
+    """Code, side, depth, SD and source of each record: the file's, else from the template and table.
+
+    Returns
+    -------
+    codes, sides, depths, sds, sources : list
+        One entry per record.
+
+    Raises
+    ------
+    ParameterError
+        Records with a depth neither in the file nor in ``table``.
+    """
     codes, sides, depths, sds, sources = [], [], [], [], []
     lacking = []
     for r in records:
@@ -191,21 +222,7 @@ def read_landmarks(path, surface: Surface, table: DepthTable | None = None, temp
             f"{where}: no depth for {len(lacking)} landmark(s): {', '.join(lacking)}; {hint}. "
             "Add a depth_mm column or choose another table"
         )
-    points = np.array([r["point"] if r.get("point_mm") else r["point"] * scale for r in records])
-    exact = [r for r in records if "triangle" in r]
-    if len(exact) == len(records) and _triangles_fit(records, surface, points):
-        items = [dict(name=r["name"], code=c, triangle=r["triangle"], barycentric=r["barycentric"],
-                      position=list(p), depth_mm=d, sd_mm=s, source=src, side=sd_)
-                 for r, c, p, d, s, src, sd_ in zip(records, codes, points, depths, sds, sources, sides)]
-        return LandmarkSet.from_list(items, surface, where)
-    try:
-        return snap_landmarks(surface, names, points, depths, codes=codes, sd=sds, sources=sources, sides=sides,
-                              max_distance_mm=max_distance_mm, where=where)
-    except SurfaceError as exc:
-        hint = _off_surface_hint(records, surface, points, units, scale, max_distance_mm)
-        if not hint:
-            raise
-        raise SurfaceError(f"{exc}. {hint}") from None
+    return codes, sides, depths, sds, sources
 
 
 def _off_surface_hint(records, surface: Surface, points: np.ndarray, units: str, scale: float,
