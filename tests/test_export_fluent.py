@@ -201,3 +201,20 @@ def test_write_in_order_keeps_the_order_and_raises():
 
     with pytest.raises(ExportError, match="chunk failed"):
         write_in_order(io.BytesIO(), [b"a", fail, b"c"])
+
+
+def test_interface_given_from_the_upper_side_of_a_known_topology(tmp_path):
+    """A face set taken from the neighbour's side is found in a builder's (unsorted) topology."""
+    from mesher.fluent_reader import read_fluent
+    from mesher.pipeline import MeshSettings, mesh_two_surfaces
+    from synthetic import plane_surface
+
+    mesh = mesh_two_surfaces(plane_surface(0.0), plane_surface(4.0), MeshSettings(grid_mm=10.0)).mesh
+    assert mesh.known_topology is not None
+    upper = np.flatnonzero(mesh.cell_layer == 2)
+    sets = dict(mesh.face_sets, interface=np.column_stack([upper, np.zeros(len(upper), np.int64)]))
+    split = dataclasses.replace(mesh, cell_zone=(mesh.cell_layer >= 2).astype(np.int32), zone_names=("lower", "upper"),
+                                face_sets=sets, face_set_kinds=dict(mesh.face_set_kinds, interface="interface"))
+    write_mesh(split, tmp_path / "split.msh", fmt="fluent")
+    back = read_fluent(tmp_path / "split.msh")
+    assert len(back.face_sets["interface"]) == len(upper)

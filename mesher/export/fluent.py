@@ -79,15 +79,20 @@ def _face_keys(nodes: np.ndarray) -> np.ndarray:
     return keys.view([("", keys.dtype)] * keys.shape[1]).ravel()
 
 
-def _locate_faces(sorted_keys: np.ndarray, wanted_nodes: np.ndarray) -> np.ndarray:
-    """Index of each wanted face in ``sorted_keys`` (-1 where absent)."""
-    if len(wanted_nodes) == 0:
-        return np.empty(0, dtype=np.int64)
+def _locate_faces(face_keys: np.ndarray, wanted_nodes: np.ndarray) -> np.ndarray:
+    """Index of each wanted face in ``face_keys`` (-1 where absent).
+
+    ``face_keys`` (:func:`_face_keys`) come in the topology's face order, which
+    is not sorted for the topologies builders know (column order, a Fluent
+    file's order): they are sorted here for the search.
+    """
+    if len(wanted_nodes) == 0 or len(face_keys) == 0:
+        return np.full(len(wanted_nodes), -1, dtype=np.int64)
+    order = np.argsort(face_keys, kind="stable")
+    sorted_keys = face_keys[order]
     keys = _face_keys(wanted_nodes)
-    at = np.searchsorted(sorted_keys, keys)
-    at = np.minimum(at, len(sorted_keys) - 1)
-    found = sorted_keys[at] == keys
-    return np.where(found, at, -1)
+    at = np.minimum(np.searchsorted(sorted_keys, keys), len(sorted_keys) - 1)
+    return np.where(sorted_keys[at] == keys, order[at], -1)
 
 
 def _assign_face_sets(mesh: VolumeMesh, topo, n_tri: int) -> tuple[np.ndarray, list[str]]:
