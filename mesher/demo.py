@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import InternalError
 from .surface import Surface, surface_from_arrays
 from .surface_io import write_surface
 
@@ -266,7 +267,7 @@ def _surface(points: np.ndarray, triangles: np.ndarray, name: str) -> Surface:
     """
     checked = surface_from_arrays(points, triangles, name=name)
     if checked.n_points != len(points) or checked.n_triangles != len(triangles):
-        raise AssertionError(f"{name}: construction made duplicate vertices or degenerate triangles")
+        raise InternalError(f"{name}: the construction made duplicate vertices or degenerate triangles")
     return Surface(points, triangles, name=name)
 
 

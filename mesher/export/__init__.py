@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 
 from ..atomic import atomic_output
-from ..errors import ExportError
+from ..errors import ExportError, InternalError
 from ..volume import VolumeMesh
 
 
@@ -109,6 +109,8 @@ def write_mesh(mesh: VolumeMesh, path, fmt: str | None = None, force: bool = Fal
     with atomic_output(path) as tmp:
         try:
             mesh_format.write(mesh, tmp)
+        except InternalError:
+            raise  # a bug in a writer, not a failed write: the CLI asks for a report
         except RuntimeError as exc:
             # Writers in C libraries (netCDF for Exodus, HDF5) report a failed
             # write, e.g. a full disk, as RuntimeError rather than OSError.
