@@ -282,3 +282,15 @@ def test_med_face_in_two_sets_is_one_cell_in_both_groups(tmp_path):
     for name in ("surface1", "bottom_too"):
         cells = cells_of_group(sections, groups, name)
         assert cycles(cells["TR3"].tolist()) == mesh_face_cycles(mesh, name)
+
+
+def test_the_same_mesh_gives_the_same_exodus_bytes(tmp_path):
+    """No unwritten padding carries stale memory into the file (a session rebuilds it byte for byte)."""
+    from synthetic import block_wedge_mesh
+
+    mesh = block_wedge_mesh(3, 3, 3)
+    files = set()
+    for i in range(12):
+        write_mesh(mesh, tmp_path / f"m{i}.exo", "exodus")
+        files.add((tmp_path / f"m{i}.exo").read_bytes())
+    assert len(files) == 1

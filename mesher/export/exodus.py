@@ -216,7 +216,8 @@ def write_exodus(mesh: VolumeMesh, path: Path) -> None:
     # memory: the initial buffer size in bytes; the buffer grows as needed.
     nc = netCDF4.Dataset(Path(path).name, "w", memory=1 << 16, format="NETCDF3_64BIT_OFFSET")
     try:
-        nc.set_fill_off()
+        # Fill stays on: unwritten padding would otherwise carry whatever the
+        # buffer held, and the same mesh would give different bytes.
         nc.setncatts({
             "title": "pentamesh layered wedge mesh (mm)",
             "api_version": EXODUS_API_VERSION,
@@ -238,8 +239,79 @@ def write_exodus(mesh: VolumeMesh, path: Path) -> None:
                 variable[:] = data
     finally:
         content = nc.close()
+    # The in-memory file comes back in its whole buffer (at least 64 KiB,
+    # grown in steps); what lies past the file's own end is stale memory.
     with open(path, "wb") as target:
-        target.write(content)
+        target.write(memoryview(content)[:netcdf3_length(content)])
+
+
+#: Bytes of each netCDF-3 external type (NC_BYTE .. NC_DOUBLE).
+_NC_TYPE_BYTES = {1: 1, 2: 1, 3: 2, 4: 4, 5: 4, 6: 8}
+
+
+def netcdf3_length(content) -> int:
+    """The length of a 64-bit-offset netCDF-3 file from its header, whatever follows it.
+
+    The header (netCDF classic format specification) lists every variable
+    with its ``vsize`` and ``begin`` offset; the file ends after the last
+    fixed-size variable, or after ``numrecs`` records of the record variables.
+
+    Parameters
+    ----------
+    content : bytes-like
+        Starting with ``CDF\x02``.
+
+    Returns
+    -------
+    int
+    """
+    data = memoryview(content).cast("B")
+    if bytes(data[:4]) != b"CDF\x02":
+        raise ValueError(f"not a 64-bit-offset netCDF-3 file (starts {bytes(data[:4])!r})")
+    at = 4
+
+    def take(n: int) -> bytes:
+        nonlocal at
+        at += n
+        return bytes(data[at - n:at])
+
+    def number(n: int = 4) -> int:
+        return int.from_bytes(take(n), "big")
+
+    def name() -> None:
+        size = number()
+        take(-(-size // 4) * 4)
+
+    def attributes() -> None:
+        number()  # NC_ATTRIBUTE or ABSENT
+        for _ in range(number()):
+            name()
+            kind, count = number(), number()
+            take(-(-(count * _NC_TYPE_BYTES[kind]) // 4) * 4)
+
+    numrecs = number()
+    number()  # NC_DIMENSION or ABSENT
+    lengths = []
+    for _ in range(number()):
+        name()
+        lengths.append(number())
+    attributes()
+    number()  # NC_VARIABLE or ABSENT
+    end, record_begin, record_size = at, None, 0
+    for _ in range(number()):
+        name()
+        dims = [number() for _ in range(number())]
+        attributes()
+        number()  # nc_type
+        vsize, begin = number(), number(8)
+        if dims and lengths[dims[0]] == 0:  # a record variable
+            record_begin = begin if record_begin is None else min(record_begin, begin)
+            record_size += vsize
+        else:
+            end = max(end, begin + vsize)
+    if record_begin is not None:
+        end = max(end, record_begin + numrecs * record_size)
+    return end
 
 
 register_format("exodus", (".exo", ".e"), write_exodus,
