@@ -420,6 +420,21 @@ def run_calculix(inp_file, workdir, step_text: str | None = None, material: str 
 
 # --------------------------------------------------------------------------- VTK
 
+def _vtk_grid(path):
+    """A ``.vtu`` read by VTK's own XML reader (the vtkUnstructuredGrid)."""
+    try:
+        from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+    except ImportError as exc:  # pragma: no cover - CI installs vtk
+        unavailable(f"the vtk Python package is not installed ({exc})")
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(path)
+    reader = vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    return reader.GetOutput()
+
+
 def vtk_read_volumes(path) -> np.ndarray:
     """Cell volumes of a ``.vtu`` as VTK itself computes them (signed).
 
@@ -442,19 +457,10 @@ def vtk_read_volumes(path) -> np.ndarray:
         The ``vtk`` Python package is not installed.
     FileNotFoundError
     """
-    try:
-        from vtkmodules.util.numpy_support import vtk_to_numpy
-        from vtkmodules.vtkFiltersVerdict import vtkCellSizeFilter
-        from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
-    except ImportError as exc:  # pragma: no cover - CI installs vtk
-        unavailable(f"the vtk Python package is not installed ({exc})")
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(path)
-    reader = vtkXMLUnstructuredGridReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    grid = reader.GetOutput()
+    grid = _vtk_grid(path)
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkFiltersVerdict import vtkCellSizeFilter
+
     if grid is None or grid.GetNumberOfCells() == 0:
         return np.zeros(0)
     sizes = vtkCellSizeFilter()
@@ -470,30 +476,17 @@ def vtk_read_volumes(path) -> np.ndarray:
 def vtk_cell_types(path) -> np.ndarray:
     """(k,) int: VTK cell type of each cell of a ``.vtu`` (13 = VTK_WEDGE)."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
-    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
 
-    reader = vtkXMLUnstructuredGridReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    return np.asarray(vtk_to_numpy(reader.GetOutput().GetCellTypesArray()))
+    return np.asarray(vtk_to_numpy(_vtk_grid(path).GetCellTypesArray()))
 
 
 def _vtk_cut_output(path, origin, normal, table_based: bool, slice_: bool, keep_cell_data: bool):
     """A ``.vtu`` read by VTK and clipped (or sliced) by a plane; the filter's output."""
-    try:
-        from vtkmodules.vtkCommonDataModel import vtkPlane
-        from vtkmodules.vtkFiltersCore import vtkCutter
-        from vtkmodules.vtkFiltersGeneral import vtkClipDataSet, vtkTableBasedClipDataSet
-        from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
-    except ImportError as exc:  # pragma: no cover - CI installs vtk
-        unavailable(f"the vtk Python package is not installed ({exc})")
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(path)
-    reader = vtkXMLUnstructuredGridReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    grid = reader.GetOutput()
+    grid = _vtk_grid(path)
+    from vtkmodules.vtkCommonDataModel import vtkPlane
+    from vtkmodules.vtkFiltersCore import vtkCutter
+    from vtkmodules.vtkFiltersGeneral import vtkClipDataSet, vtkTableBasedClipDataSet
+
     if not keep_cell_data:
         grid.GetCellData().Initialize()
     plane = vtkPlane()
@@ -588,16 +581,10 @@ def vtk_cut_cell_data(path, origin, normal, name: str, slice_: bool = False) -> 
 
 def vtk_field_data(path) -> dict:
     """The field data of a ``.vtu`` as VTK's reader sees it: name -> (j,) array."""
-    try:
-        from vtkmodules.util.numpy_support import vtk_to_numpy
-        from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
-    except ImportError as exc:  # pragma: no cover - CI installs vtk
-        unavailable(f"the vtk Python package is not installed ({exc})")
+    grid = _vtk_grid(path)
+    from vtkmodules.util.numpy_support import vtk_to_numpy
 
-    reader = vtkXMLUnstructuredGridReader()
-    reader.SetFileName(str(path))
-    reader.Update()
-    fields = reader.GetOutput().GetFieldData()
+    fields = grid.GetFieldData()
     arrays = (fields.GetAbstractArray(i) for i in range(fields.GetNumberOfArrays()))
     return {a.GetName(): np.asarray(vtk_to_numpy(a)) for a in arrays if hasattr(a, "GetNumberOfComponents")}
 
