@@ -51,3 +51,12 @@ def test_every_command_that_exports_through_export_with_report_prints_it(tmp_pat
     written, _ = export_with_report(block_wedge_mesh(), {"seconds": {}}, args)
     assert written.name == "gmsh"
     assert len(notice_lines(capsys.readouterr().out)) == 1
+
+
+def test_convert_to_msh_without_format_says_it_too(tmp_path, capsys, planes):
+    assert main(["mesh", str(planes[0]), str(planes[1]), "-o", str(tmp_path / "m.vtu"), "--grid", "2"]) == 0
+    capsys.readouterr()
+    assert main(["convert", str(tmp_path / "m.vtu"), str(tmp_path / "m.msh")]) == 0
+    assert len(notice_lines(capsys.readouterr().out)) == 1
+    assert main(["convert", str(tmp_path / "m.vtu"), str(tmp_path / "m22.msh"), "--format", "gmsh22"]) == 0
+    assert notice_lines(capsys.readouterr().out) == []

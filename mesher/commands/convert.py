@@ -223,6 +223,7 @@ def _face_sets_from_physical(raw, wedges, zone, names, path):
 
 def run(args) -> int:
     from ..export import write_mesh
+    from ._common import format_notice
 
     mesh, reordered = read_volume_mesh(args.input)
     if reordered:
@@ -233,4 +234,7 @@ def run(args) -> int:
         f"wrote {args.output} ({written.name}): {mesh.n_points} nodes, {mesh.n_cells} wedges, "
         f"zones {', '.join(mesh.zone_names)}; face sets {sets}"
     )
+    notice = format_notice(written, args.format)
+    if notice:
+        print(notice)
     return 0

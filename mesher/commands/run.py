@@ -22,6 +22,7 @@ def run(args) -> int:
     from ..errors import ParameterError
     from ..export import format_for, write_mesh
     from ..session import load_session, run_session
+    from ._common import format_notice
 
     session = load_session(args.session)
     output = args.output or (session.output or {}).get("path")
@@ -30,6 +31,9 @@ def run(args) -> int:
     fmt = args.format or (None if args.output else (session.output or {}).get("format"))
     format_for(output, fmt)
     result = run_session(session)
-    write_mesh(result.mesh, output, fmt=fmt, force=args.force)
+    written = write_mesh(result.mesh, output, fmt=fmt, force=args.force)
     print(f"wrote {output}: {result.mesh.n_points} nodes, {result.mesh.n_cells} wedges ({session.mode} session)")
+    notice = format_notice(written, fmt)
+    if notice:
+        print(notice)
     return 0
