@@ -71,8 +71,6 @@ def read_volume_mesh(path):
         The file is missing or unreadable, holds no wedges, or holds other
         volume cells.
     """
-    import meshio
-
     from ..errors import InputFileError
     from ..volume import VolumeMesh, wedge_volumes
 
@@ -86,77 +84,20 @@ def read_volume_mesh(path):
 
         if looks_like_fluent(path):
             return read_fluent(path), False
-    said = io.StringIO()
-    try:
-        with warnings.catch_warnings(), redirect_stdout(said), redirect_stderr(said):
-            warnings.simplefilter("ignore")
-            raw = meshio.read(path)
-    except (Exception, SystemExit) as exc:
-        # meshio raises many kinds, all meaning "cannot read"; for some formats
-        # (VTU, VTK) it prints its ReadError and calls sys.exit(1) instead.
-        printed = [line.strip() for line in said.getvalue().splitlines() if line.strip()]
-        detail = (printed[0] if printed else "meshio gave up on it") if isinstance(exc, SystemExit) \
-            else f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"
-        raise InputFileError(f"{path}: cannot read it as a mesh ({detail[:200]})") from None
-
-    volume_types = {"tetra", "hexahedron", "pyramid", "wedge15", "wedge18", "tetra10", "hexahedron20", "hexahedron27"}
-    # pentamesh's default VTU holds 6-node VTK_LAGRANGE_WEDGE cells, which meshio reads in Gmsh order.
-    six_node = {"wedge", "VTK_LAGRANGE_WEDGE"}
-    others = sorted({block.type for block in raw.cells if block.type in volume_types
-                     or (block.type in six_node and np.shape(block.data)[1] != 6)})
-    if others:
-        raise InputFileError(f"{path}: holds {', '.join(others)} cells; expected 6-node wedges only")
-    wedge_blocks = [i for i, block in enumerate(raw.cells) if block.type in six_node]
-    if not wedge_blocks:
-        found = ", ".join(sorted({b.type for b in raw.cells})) or "no cells"
-        raise InputFileError(f"{path}: holds no wedges (found {found}); expected a wedge volume mesh")
-
-    points = np.asarray(raw.points, dtype=np.float64)
-    if points.shape[1] != 3:
-        raise InputFileError(f"{path}: points have {points.shape[1]} coordinates; expected 3")
-    wedges = np.concatenate([raw.cells[i].data for i in wedge_blocks]).astype(np.int64)
-    if wedges.min() < 0 or wedges.max() >= len(points):
-        raise InputFileError(
-            f"{path}: wedge node numbers range over [{wedges.min()}, {wedges.max()}] but the file has "
-            f"{len(points)} nodes; expected numbers in [0, {len(points) - 1}]"
-        )
-    bad = ~np.isfinite(points[np.unique(wedges)]).all(axis=1)
-    if bad.any():
-        raise InputFileError(f"{path}: {int(bad.sum())} wedge nodes have NaN or infinite coordinates; "
-                             "expected finite numbers")
+    raw = _meshio_read(path)
+    points, wedges, blocks = _checked_wedges(raw, path)
     reordered = False
     volumes = wedge_volumes(points, wedges)
     if len(volumes) and (volumes < 0).all():
         wedges = wedges[:, [0, 2, 1, 3, 5, 4]]
         reordered = True
-
     names = {int(tag): name for name, (tag, dim) in
              ((n, (v[0], v[1])) for n, v in raw.field_data.items() if len(v) >= 2)}
-    physical = raw.cell_data.get("gmsh:physical")
-
-    def block_data(key, i):
-        data = raw.cell_data.get(key)
-        return None if data is None else np.asarray(data[i])
-
+    zone, zone_names = _zones(raw, blocks, names)
     k = len(wedges)
-    zone = np.zeros(k, np.int32)
-    zone_names = ("volume",)
-    if physical is not None:
-        tags = np.concatenate([np.asarray(physical[i]) for i in wedge_blocks]).astype(np.int64)
-        unique_tags = np.unique(tags)
-        zone = np.searchsorted(unique_tags, tags).astype(np.int32)
-        zone_names = tuple(names.get(int(t), f"zone{int(t)}") for t in unique_tags)
-    elif block_data("zone", wedge_blocks[0]) is not None:
-        zone = np.concatenate([block_data("zone", i) for i in wedge_blocks]).astype(np.int32)
-        zone_names = tuple(f"zone{z}" for z in range(int(zone.max()) + 1))
-    layer = column = None
-    if block_data("layer", wedge_blocks[0]) is not None:
-        layer = np.concatenate([block_data("layer", i) for i in wedge_blocks])
-    if block_data("column", wedge_blocks[0]) is not None:
-        column = np.concatenate([block_data("column", i) for i in wedge_blocks])
-
+    layer, column = _per_cell(raw, blocks, "layer"), _per_cell(raw, blocks, "column")
     face_sets, kinds = {}, {}
-    if physical is not None:
+    if raw.cell_data.get("gmsh:physical") is not None:
         face_sets, kinds = _face_sets_from_physical(raw, wedges, zone, names, path)
     mesh = VolumeMesh(
         points=points,
@@ -169,6 +110,86 @@ def read_volume_mesh(path):
         face_set_kinds=kinds,
     )
     return mesh, reordered
+
+
+def _meshio_read(path: Path):
+    """meshio's reading of a file, its many failures as one InputFileError naming the file."""
+    import meshio
+
+    from ..errors import InputFileError
+
+    said = io.StringIO()
+    try:
+        with warnings.catch_warnings(), redirect_stdout(said), redirect_stderr(said):
+            warnings.simplefilter("ignore")
+            return meshio.read(path)
+    except (Exception, SystemExit) as exc:
+        # meshio raises many kinds, all meaning "cannot read"; for some formats
+        # (VTU, VTK) it prints its ReadError and calls sys.exit(1) instead.
+        printed = [line.strip() for line in said.getvalue().splitlines() if line.strip()]
+        detail = (printed[0] if printed else "meshio gave up on it") if isinstance(exc, SystemExit) \
+            else f"{type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc).strip() else ''}"
+        raise InputFileError(f"{path}: cannot read it as a mesh ({detail[:200]})") from None
+
+
+#: meshio's cell types of volume cells other than 6-node wedges.
+_OTHER_VOLUME_CELLS = {"tetra", "hexahedron", "pyramid", "wedge15", "wedge18", "tetra10", "hexahedron20",
+                       "hexahedron27"}
+
+#: meshio's names of 6-node wedges: its own, and the 6-node Lagrange wedge of a vtu-lagrange file
+#: (meshio reads it in Gmsh order).
+_SIX_NODE_WEDGES = {"wedge", "VTK_LAGRANGE_WEDGE"}
+
+
+def _checked_wedges(raw, path):
+    """The nodes (n, 3) float64, wedges (k, 6) int64 and wedge blocks of a meshio mesh, or an InputFileError."""
+    from ..errors import InputFileError
+
+    others = sorted({block.type for block in raw.cells if block.type in _OTHER_VOLUME_CELLS
+                     or (block.type in _SIX_NODE_WEDGES and np.shape(block.data)[1] != 6)})
+    if others:
+        raise InputFileError(f"{path}: holds {', '.join(others)} cells; expected 6-node wedges only")
+    blocks = [i for i, block in enumerate(raw.cells) if block.type in _SIX_NODE_WEDGES]
+    if not blocks:
+        found = ", ".join(sorted({b.type for b in raw.cells})) or "no cells"
+        raise InputFileError(f"{path}: holds no wedges (found {found}); expected a wedge volume mesh")
+    points = np.asarray(raw.points, dtype=np.float64)
+    if points.shape[1] != 3:
+        raise InputFileError(f"{path}: points have {points.shape[1]} coordinates; expected 3")
+    wedges = np.concatenate([raw.cells[i].data for i in blocks]).astype(np.int64)
+    if wedges.min() < 0 or wedges.max() >= len(points):
+        raise InputFileError(
+            f"{path}: wedge node numbers range over [{wedges.min()}, {wedges.max()}] but the file has "
+            f"{len(points)} nodes; expected numbers in [0, {len(points) - 1}]"
+        )
+    bad = ~np.isfinite(points[np.unique(wedges)]).all(axis=1)
+    if bad.any():
+        raise InputFileError(f"{path}: {int(bad.sum())} wedge nodes have NaN or infinite coordinates; "
+                             "expected finite numbers")
+    return points, wedges, blocks
+
+
+def _per_cell(raw, blocks, key):
+    """(k,) array: a cell data array over the wedge blocks, or None if the file has none."""
+    data = raw.cell_data.get(key)
+    if data is None:
+        return None
+    return np.concatenate([np.asarray(data[i]) for i in blocks])
+
+
+def _zones(raw, blocks, names) -> tuple[np.ndarray, tuple]:
+    """Zone of each wedge and the zone names: Gmsh physical volumes, else the ``zone`` cell data."""
+    physical = raw.cell_data.get("gmsh:physical")
+    if physical is not None:
+        tags = np.concatenate([np.asarray(physical[i]) for i in blocks]).astype(np.int64)
+        unique_tags = np.unique(tags)
+        zone = np.searchsorted(unique_tags, tags).astype(np.int32)
+        return zone, tuple(names.get(int(t), f"zone{int(t)}") for t in unique_tags)
+    zone = _per_cell(raw, blocks, "zone")
+    if zone is not None:
+        zone = zone.astype(np.int32)
+        return zone, tuple(f"zone{z}" for z in range(int(zone.max()) + 1))
+    return np.zeros(sum(len(raw.cells[i].data) for i in blocks), np.int32), ("volume",)
 
 
 def _face_sets_from_physical(raw, wedges, zone, names, path):
