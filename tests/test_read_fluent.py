@@ -171,7 +171,7 @@ def test_hand_written_file_in_fluents_own_style(tmp_path):
 
 def test_hex_numbers_match_python():
     """Number by number (any spacing) and column by column (padded lines) give Python's int(x, 16)."""
-    from mesher.fluent_file import FIXED_MIN_LINES, hex_lines, hex_tokens
+    from mesher.fluent_hex import FIXED_MIN_LINES, hex_lines, hex_tokens
 
     rng = np.random.default_rng(4)
     values = rng.integers(0, 2 ** 40, size=3000)
