@@ -25,6 +25,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _unreachable_x_display() -> str | None:
+    """``DISPLAY`` when no X server answers on it, else None (also off X11, or without libX11 to ask).
+
+    Open3D's window library only logs a failed connection and then spins the
+    main loop forever, so the application asks Xlib first.
+    """
+    display = os.environ.get("DISPLAY")
+    if not sys.platform.startswith("linux") or not display or os.environ.get("WAYLAND_DISPLAY"):
+        return None
+    import ctypes
+    import ctypes.util
+
+    name = ctypes.util.find_library("X11")
+    if name is None:
+        return None
+    try:
+        xlib = ctypes.CDLL(name)
+    except OSError:
+        return None
+    xlib.XOpenDisplay.restype = ctypes.c_void_p
+    xlib.XOpenDisplay.argtypes = [ctypes.c_char_p]
+    xlib.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    connection = xlib.XOpenDisplay(display.encode())
+    if not connection:
+        return display
+    xlib.XCloseDisplay(connection)
+    return None
+
+
 def main(argv=None) -> int:
     started = time.monotonic()
     from mesher.resources import prefer_small_pages
@@ -40,6 +69,11 @@ def main(argv=None) -> int:
         print("pentamesh-gui: error: no display (DISPLAY is not set); run it on a desktop, "
               "or headless under `xvfb-run -a .venv/bin/pentamesh-gui`", file=sys.stderr)
         return 2
+    unreachable = _unreachable_x_display()
+    if unreachable:
+        print(f"pentamesh-gui: error: cannot open the X display {unreachable!r} (no X server answers there); "
+              "check DISPLAY, or run headless under `xvfb-run -a .venv/bin/pentamesh-gui`", file=sys.stderr)
+        return 1
 
     import open3d.visualization.gui as gui
 
@@ -83,3 +117,4 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
