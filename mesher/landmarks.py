@@ -22,7 +22,7 @@ import numpy as np
 from .errors import ParameterError, SurfaceError
 from .surface import Surface
 from .surface_points import point_from_barycentric, snap_to_surface
-from .tolerances import LANDMARK_SNAP_MM
+from .tolerances import LANDMARK_SNAP_MM, MAX_TISSUE_DEPTH_MM
 
 
 #: Accepted values of :attr:`Landmark.side`.
@@ -128,6 +128,9 @@ def _check_depth(value, name: str, what: str) -> float:
         raise ParameterError(f"landmark {name}: {what} is {number}; expected a finite number of mm")
     if number < 0:
         raise ParameterError(f"landmark {name}: {what} is {number:g} mm; expected 0 mm or more")
+    if what == "depth" and number > MAX_TISSUE_DEPTH_MM:
+        raise ParameterError(f"landmark {name}: depth {number:g} mm; facial soft tissue is at most "
+                             f"{MAX_TISSUE_DEPTH_MM:g} mm deep (a slip, e.g. 500 for 5.00?)")
     return number
 
 

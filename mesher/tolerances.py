@@ -94,3 +94,13 @@ MIN_AIR_GAP_MM = 0.5
 MIN_WALL_MM = 0.3
 #: No layer of a virtual slot of the stack is thinner than this (mm).
 MIN_LAYER_MM = 0.1
+
+#: Deepest soft-tissue depth a landmark may have (mm). The deepest published
+#: adult facial means (buccal and gonial sites, T-Table and Rhine) are about
+#: 20 to 30 mm with SDs of 5 to 7 mm; a depth past this is a slip (500 typed
+#: for 5.00) and would mesh a block of air as tissue.
+MAX_TISSUE_DEPTH_MM = 60.0
+
+#: A depth more than this many of the table's standard deviations above its
+#: mean is accepted with a warning (typed on purpose, or a slip to check).
+TABLE_WARN_SD = 3.0

@@ -399,3 +399,28 @@ def test_import_export_landmarks_round_trip(ctl, tmp_path):
     assert ctl.state.history[-1][0].startswith("import lm.csv")
     ctl.undo()
     assert not ctl.state.placed_landmarks()
+
+
+def test_depths_that_cannot_be_tissue_are_refused_and_unusual_ones_flagged(ctl):
+    """500 mm (a slip for 5.00) is refused with a message and the work kept; a depth far
+    beyond the table's spread is taken with a warning in the status line."""
+    s = ctl.state
+    place_three(ctl)
+    ctl.select(1)
+    lm = s.selected_landmark()
+    before = s.document
+    ctl.set_depth(500.0)
+    assert s.document is before and ctl.view.errors and "at most 60 mm" in ctl.view.errors[-1][1]
+    mean, sd = ctl.backend.table_depth(s.document.settings.table, lm.code)
+    assert sd, "the test needs a landmark the table gives an SD for"
+    ctl.set_depth(mean + 5 * sd)
+    assert s.selected_landmark().depth_mm == pytest.approx(mean + 5 * sd)
+    assert s.status.startswith("warning:") and "SD above" in s.status
+
+
+def test_mesher_refuses_a_depth_that_cannot_be_tissue():
+    from mesher.demo import demo_face
+    from mesher.landmarks import landmark_on_surface
+
+    with pytest.raises(ParameterError, match="at most 60 mm"):
+        landmark_on_surface(demo_face(), "Glabella", 10, (0.2, 0.3, 0.5), 500.0)

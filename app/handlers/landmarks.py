@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from mesher.errors import InternalError, MesherError
+from mesher.tolerances import MAX_TISSUE_DEPTH_MM, TABLE_WARN_SD
 
 from .base import HandlerBase
 
@@ -65,10 +66,18 @@ class LandmarkHandlers(HandlerBase):
         if not np.isfinite(depth) or depth < 0:
             self._error("Depth", ValueError(f"depth {depth_mm!r} mm; expected a number >= 0"))
             return
+        if depth > MAX_TISSUE_DEPTH_MM:
+            self._error("Depth", ValueError(f"{lm.name}: depth {depth:g} mm; facial soft tissue is at most "
+                                            f"{MAX_TISSUE_DEPTH_MM:g} mm deep (a slip, e.g. 500 for 5.00?)"))
+            return
         if depth == lm.depth_mm:
             return
         self._replace_landmark(self.state.selected, f"depth {lm.name} = {depth:g} mm",
                                depth_mm=depth, source="user")
+        note = beyond_table_note(lm, depth, self.state.document.settings.table, self.backend)
+        if note:
+            self.state.status = note
+            self.view.sync(self.state)
 
     def set_table(self, table: str) -> None:
         """Choose a depth table; landmarks whose depth came from a table take its depths."""
@@ -122,3 +131,15 @@ class LandmarkHandlers(HandlerBase):
         self.state.status = f"wrote {Path(path).name}"
         self.view.sync(self.state)
         return True
+
+
+def beyond_table_note(landmark, depth_mm: float, table: str, backend) -> str | None:
+    """A warning when a typed depth lies more than TABLE_WARN_SD standard deviations above the table's mean."""
+    try:
+        mean, sd = backend.table_depth(table, landmark.code)
+    except (MesherError, ImportError, OSError):
+        return None
+    if mean is None or not sd or depth_mm <= mean + TABLE_WARN_SD * sd:
+        return None
+    return (f"warning: {landmark.name} {depth_mm:g} mm is more than {TABLE_WARN_SD:g} SD above {table} "
+            f"({mean:g} +- {sd:g} mm); check it")
