@@ -132,7 +132,7 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
         frame, footprint, areas.active, settings,
         lambda act, previous, with_cells: _build_columns(footprint, columns, act, rule, smoothing, settings,
                                                          previous, with_cells),
-        limits, (settings.zone_name,), nothing_left)
+        limits, (settings.zone_name,), nothing_left, checkpoint=stage.checkpoint)
     stage("build", 0.9)
     stage("assemble", 1.0)
     report = _report(front, (s1, s2), settings, columns, areas, assembled, limits, stage.seconds, warnings_out)

@@ -183,7 +183,8 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
                    build: Callable[[np.ndarray, object, bool], object],
                    limits: RepairLimits = RepairLimits(),
                    prune: Callable[[np.ndarray], tuple] | None = None,
-                   max_rounds: int = REPAIR_MAX_ROUNDS, enabled: bool = True) -> RepairResult:
+                   max_rounds: int = REPAIR_MAX_ROUNDS, enabled: bool = True,
+                   checkpoint: Callable[[], None] | None = None) -> RepairResult:
     """Lay out the columns, judge their cells, leave out the base triangles of rejected cells, build.
 
     Parameters
@@ -209,6 +210,9 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
         after them stay.
     enabled : bool
         False: judge once, leave nothing out.
+    checkpoint : callable, optional
+        Called between the steps (layout, judgements, rounds, the final
+        build); raises to stop (Cancel).
 
     Returns
     -------
@@ -229,12 +233,16 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
 
     # Round 0: every column. Fluent's metrics depend on the cell alone and
     # the cells that stay never move, so they are judged here only.
+    check = checkpoint or (lambda: None)
     first = build(active, None, False)
+    check()
     rows = np.flatnonzero(active)
     bad_tri, judged = _judge_fluent(first.layout, rows, fluent, worst)
+    check()
     # OpenFOAM's face checks see every face in the first round: a face
     # between two regular cells can still be skewed (seen on the NIOSH pair).
     bad_tri = np.union1d(bad_tri, _judge_faces(first.layout, rows, None, limits, worst))
+    check()
     if not enabled or len(bad_tri) == 0:
         return RepairResult(build(active, first, True), active, rejected, dropped, n_pieces, 0, worst, judged)
 
@@ -243,6 +251,7 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
     # them and one ring around (so each of their faces has both its cells).
     attempt = 0
     while len(bad_tri) and attempt < max_rounds:
+        check()
         attempt += 1
         rejected[bad_tri] = True
         before = active.copy()
@@ -260,4 +269,5 @@ def repair_columns(triangles: np.ndarray, active: np.ndarray,
         region = _with_neighbours(tri, active, np.flatnonzero(recheck))
         local_rows = np.flatnonzero(region)
         bad_tri = _judge_faces(build(region, first, False).layout, local_rows, recheck[local_rows], limits, worst)
+    check()
     return RepairResult(build(active, first, True), active, rejected, dropped, n_pieces, attempt, worst, judged)

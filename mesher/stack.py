@@ -215,7 +215,7 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
         limits, settings.zone_names,
         lambda: (f"no columns to mesh: {head.source or head.name} is not under Segment K {bounds.tolist()} "
                  f"(or is steeper than slope {settings.max_slope} or folded everywhere)"),
-        enabled=settings.repair)
+        enabled=settings.repair, checkpoint=stage.checkpoint)
     stage("build", 0.9)
     stage("assemble", 1.0)
     built = assembled.built

@@ -292,7 +292,8 @@ class Assembled:
 
 def assemble(frame: Frame, footprint: Footprint, active: np.ndarray, settings,
              build: Callable[[np.ndarray, object, bool], object], limits: RepairLimits,
-             zone_names: tuple, nothing_left: Callable[[], str], enabled: bool = True) -> Assembled:
+             zone_names: tuple, nothing_left: Callable[[], str], enabled: bool = True,
+             checkpoint: Callable[[], None] | None = None) -> Assembled:
     """Leave out small pieces, repair, build once, and make the VolumeMesh.
 
     Parameters
@@ -312,6 +313,8 @@ def assemble(frame: Frame, footprint: Footprint, active: np.ndarray, settings,
         ``nothing_left() -> str``: the message when no piece is left to mesh.
     enabled : bool
         Leave out the rejected cells' columns (False: only judge).
+    checkpoint : callable, optional
+        Called between the repair's steps; raises to stop (``StageClock.checkpoint``, Cancel).
 
     Raises
     ------
@@ -328,7 +331,7 @@ def assemble(frame: Frame, footprint: Footprint, active: np.ndarray, settings,
     active, dropped_small, n_pieces = prune(active)
     if not active.any():
         raise NoVolumeError(nothing_left())
-    repaired = repair_columns(tri, active, build, limits, prune=prune, enabled=enabled)
+    repaired = repair_columns(tri, active, build, limits, prune=prune, enabled=enabled, checkpoint=checkpoint)
     built = repaired.built
     cells = built.cells
     volumes = built.layout.wedge_volumes()

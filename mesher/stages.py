@@ -38,3 +38,8 @@ class StageClock:
             self._progress(fraction, name)
         if self._cancel is not None and self._cancel():
             raise Cancelled("meshing was cancelled")
+
+    def checkpoint(self) -> None:
+        """Raise :class:`Cancelled` if Cancel was pressed (for long stages, between their steps)."""
+        if self._cancel is not None and self._cancel():
+            raise Cancelled("meshing was cancelled")

@@ -322,6 +322,27 @@ def test_cancel_raises_and_the_previous_mesh_stays():
     assert not previous.mesh.points.flags.writeable  # nothing could have changed it in place
 
 
+def test_cancel_inside_the_build_stops_before_the_wedges(monkeypatch):
+    """Cancel pressed while the repair judges the columns stops there: the wedges are never built."""
+    import mesher.layout
+    import mesher.pipeline
+    from mesher.pipeline import Cancelled, MeshSettings, mesh_two_surfaces
+
+    pressed, built = [], []
+    judge = mesher.layout.ColumnLayout.foam_worst
+
+    def judging(self, checked=None):
+        pressed.append(True)  # the user presses Cancel while the faces are judged
+        return judge(self, checked)
+
+    extrude = mesher.pipeline.extrude_cells
+    monkeypatch.setattr(mesher.layout.ColumnLayout, "foam_worst", judging)
+    monkeypatch.setattr(mesher.pipeline, "extrude_cells", lambda *a, **k: built.append(True) or extrude(*a, **k))
+    with pytest.raises(Cancelled):
+        mesh_two_surfaces(*_pair(), MeshSettings(grid_mm=2.0), cancel=lambda: bool(pressed))
+    assert pressed and not built
+
+
 def test_cancel_in_the_tissue_pipeline():
     from mesher.landmarks import snap_landmarks
     from mesher.pipeline import Cancelled
