@@ -11,8 +11,6 @@ already faces.
 from __future__ import annotations
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from .edges import edge_slots
 
@@ -42,6 +40,10 @@ def consistent_winding(points: np.ndarray, triangles: np.ndarray) -> tuple[np.nd
     edges (more than two triangles) and non-orientable pieces are left as they
     are.
     """
+    # Imported here, not with the module: scipy.sparse costs 0.2 s to import.
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     m = len(triangles)
     if m == 0:
         return triangles, 0

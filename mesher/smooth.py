@@ -20,13 +20,16 @@ nodes whose edges get too short).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.sparse import csr_matrix
 
 from .errors import ParameterError
 from .edges import edge_incidence, split_keys
 from .tolerances import MIN_EDGE_HEIGHT_MM
+
+if TYPE_CHECKING:
+    from scipy.sparse import csr_matrix
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,9 @@ def column_graph(triangles: np.ndarray, n_cols: int) -> tuple[csr_matrix, np.nda
         1 where two columns are neighbours.
     on_boundary : (c,) bool
     """
+    # scipy.sparse costs 0.2 s to import (it loads numpy.f2py and more): only when smoothing.
+    from scipy.sparse import csr_matrix
+
     keys, inverse, counts = edge_incidence(triangles, n_cols)
     edges = split_keys(keys, n_cols)
     is_b_edge = counts == 1
