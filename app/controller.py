@@ -67,7 +67,7 @@ class Controller(LandmarkHandlers, SessionHandlers, MeshHandlers):
         self.view.sync(self.state)
 
     def open_surface(self, path, role: str | None = None, units: str = "mm") -> bool:
-        """Read a surface file into ``role`` (the first free slot by default)."""
+        """Read a surface file into ``role`` (default: :meth:`AppState.default_open_role`)."""
         try:
             surface = self.backend.read_surface(path, units)
         except MesherError as exc:
@@ -76,7 +76,7 @@ class Controller(LandmarkHandlers, SessionHandlers, MeshHandlers):
         except InternalError as exc:
             self._bug("Open surface", exc)
             return False
-        role = role or ("surface1" if "surface1" not in self.state.surfaces else "surface2")
+        role = role or self.state.default_open_role()
         self.state.surfaces[role] = SurfaceSlot(surface, role)
         if role == "surface1":
             # Landmarks sit on triangles of the old face: they no longer apply.

@@ -344,6 +344,13 @@ class AppState:
     def placed_landmarks(self) -> list[LandmarkEntry]:
         return [lm for lm in self.landmarks if lm.placed]
 
+    def default_open_role(self) -> str:
+        """Where a surface opens by default: the face in surface + landmarks mode, else the
+        first empty slot (surface 2 when both are full)."""
+        if self.document.mode == "landmarks" or "surface1" not in self.surfaces:
+            return "surface1"
+        return "surface2"
+
     def face_slot(self) -> SurfaceSlot | None:
         """The surface landmarks are placed on: surface 1 (the face)."""
         return self.surfaces.get("surface1")

@@ -424,3 +424,22 @@ def test_mesher_refuses_a_depth_that_cannot_be_tissue():
 
     with pytest.raises(ParameterError, match="at most 60 mm"):
         landmark_on_surface(demo_face(), "Glabella", 10, (0.2, 0.3, 0.5), 500.0)
+
+
+def test_open_surface_goes_where_the_mode_says(ctl, tmp_path):
+    """From the demo (face and cup loaded), a scan opened in surface + landmarks mode replaces the
+    face, not the cup; in two-surface mode it fills the second slot; a chosen role wins."""
+    from mesher.demo import demo_face
+    from mesher.surface_io import write_surface
+
+    path = tmp_path / "scan.stl"
+    write_surface(demo_face(), path)
+    s = ctl.state
+    assert s.document.mode == "landmarks" and s.default_open_role() == "surface1"
+    cup = s.surfaces["surface2"].surface
+    assert ctl.open_surface(path)
+    assert s.surfaces["surface1"].surface.source == str(path.resolve()) and s.surfaces["surface2"].surface is cup
+    ctl.set_mode("two_surfaces")
+    assert s.default_open_role() == "surface2"
+    assert ctl.open_surface(path, role="surface1")
+    assert s.surfaces["surface2"].surface is cup

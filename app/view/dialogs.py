@@ -37,7 +37,13 @@ class Dialogs:
         # handles drops), so files are opened here or on the command line.
         self._file_dialog(gui.FileDialog.OPEN, "Open surface",
                           [(".stl .obj .ply .off .vtk .vtu", "Surfaces"), ("", "All files")],
-                          lambda p: self.controller.open_surface(p))
+                          lambda p: self.controller.open_surface(p, role=self.chosen_open_role()))
+
+    def chosen_open_role(self) -> str:
+        """The role the File section's "as" box names (surface1 or surface2)."""
+        from .panels import OPEN_ROLES
+
+        return list(OPEN_ROLES)[max(0, self.panel.open_role.selected_index)]
 
     def dialog_open_session(self) -> None:
         self._file_dialog(gui.FileDialog.OPEN, "Open session", [(".json", "Sessions")],

@@ -77,6 +77,10 @@ def _setting_row(item, c):
     return _row(gui.Label(label), number), (number,)
 
 
+#: The roles a surface can be opened into, and how the File section names them.
+OPEN_ROLES = {"surface1": "face / surface 1", "surface2": "surface 2 (respirator)"}
+
+
 class Panel:
     """All widgets of the side panel, built once, one section at a time;
     :meth:`sync` (called by :meth:`MainWindow.sync`) fills them.
@@ -106,11 +110,14 @@ class Panel:
         return gui.CollapsableVert(title, 0.2 * self.em, gui.Margins(m, 0, 0, 0))
 
     def _file_section(self, w, c):
-        """Open a surface or a session, save the session, export the mesh."""
+        """Open a surface (into the role chosen beside it) or a session, save the session, export the mesh."""
         box = self._section("File")
-        box.add_child(_row(_button("Open surface...", w.dialog_open_surface),
-                           _button("Open session...", w.dialog_open_session)))
-        box.add_child(_row(_button("Save session...", w.dialog_save_session),
+        self.open_role = gui.Combobox()
+        for label in OPEN_ROLES.values():
+            self.open_role.add_item(label)
+        box.add_child(_row(_button("Open surface...", w.dialog_open_surface), gui.Label("as"), self.open_role))
+        box.add_child(_row(_button("Open session...", w.dialog_open_session),
+                           _button("Save session...", w.dialog_save_session),
                            _button("Export mesh...", w.dialog_export)))
         return box
 
@@ -248,10 +255,20 @@ class Panel:
             The report has a metric for "Show worst cells".
         """
         self._sync_surfaces(state, frame_pick)
+        self._sync_open_role(state)
         self._sync_landmarks(state)
         self._sync_history(state)
         self._sync_settings(state.document)
         self._sync_mesh(state, worst_available)
+
+    def _sync_open_role(self, state) -> None:
+        """On a change of mode, the role a surface opens into: the face in surface + landmarks
+        mode, else the first empty slot (surface 2 when both are full). The user's choice stays otherwise."""
+        mode = state.document.mode
+        if getattr(self, "_open_role_mode", None) == mode:
+            return
+        self._open_role_mode = mode
+        self.open_role.selected_index = list(OPEN_ROLES).index(state.default_open_role())
 
     def _set_items(self, key: str, view, items: list) -> bool:
         """Give the list ``view`` its ``items`` when they changed (True then)."""
