@@ -17,7 +17,6 @@ import numpy as np
 
 from .errors import SurfaceError
 from .indexing import unique_rows
-from .orientation import consistent_winding
 from .tolerances import DEGENERATE_AREA_MM2, PLAUSIBLE_SIZE_MM, WELD_TOLERANCE_MM
 
 #: Scale factors from each accepted unit to millimetres.
@@ -151,7 +150,8 @@ def edge_use_counts(triangles: np.ndarray) -> np.ndarray:
     return edge_incidence(triangles, int(triangles.max()) + 1)[2]
 
 
-def surface_from_arrays(points, triangles, name="surface", source=None, units="mm") -> Surface:
+def surface_from_arrays(points, triangles, name="surface", source=None, units="mm",
+                        soup=False) -> Surface:
     """Validate, scale to mm, weld and clean a surface given as arrays.
 
     Parameters
@@ -163,6 +163,9 @@ def surface_from_arrays(points, triangles, name="surface", source=None, units="m
     name, source : str
         Used in messages.
     units : {"mm", "cm", "m"}
+    soup : bool
+        The points are the corners of each triangle written out one by one
+        (a binary STL); see :func:`clean_surface`.
 
     Returns
     -------
@@ -208,7 +211,7 @@ def surface_from_arrays(points, triangles, name="surface", source=None, units="m
             "of a human head or smaller (|x| < 1e9)"
         )
     points = points * UNIT_SCALE_TO_MM[units]
-    return clean_surface(points, triangles, name=name, source=source, units=units)
+    return clean_surface(points, triangles, name=name, source=source, units=units, soup=soup)
 
 
 def area_weighted_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -232,8 +235,106 @@ def area_weighted_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarr
     return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
 
 
+#: Odd 64-bit multipliers (splitmix64's and xxHash's) that mix a weld key's three integers into one.
+_KEY_MIX = np.array([0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9], dtype=np.uint64)
+
+
+def weld_groups(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices at the same position within ``WELD_TOLERANCE_MM``, numbered by first appearance.
+
+    A position is its coordinates rounded to multiples of the tolerance. The
+    three rounded integers of each vertex are mixed into one 64-bit hash and
+    only that column is sorted, instead of a lexsort of three columns (6 ms
+    against 10 ms for the 60,438 corners of the NIOSH head form); each vertex
+    is then compared in full with its neighbour in that order, and should
+    two different positions share a hash the lexsort decides instead.
+    Numbering by first appearance keeps a file's vertex order (for example
+    MediaPipe's landmark numbering) through loading.
+
+    Parameters
+    ----------
+    points : (n, 3) float64
+        Coordinates (mm).
+
+    Returns
+    -------
+    first : (u,) int64
+        The first vertex of each group, increasing.
+    inverse : (n,) int64
+        The group of each vertex: ``points[first[inverse]]`` is within the tolerance of ``points``.
+    """
+    keys = np.round(points / WELD_TOLERANCE_MM).astype(np.int64)
+    if len(keys) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    mixed = keys.view(np.uint64) * _KEY_MIX  # wraps modulo 2**64, as a hash should
+    hashed = mixed[:, 0] ^ mixed[:, 1] ^ mixed[:, 2]
+    order = np.argsort(hashed)
+    sorted_hash = hashed[order]
+    new = np.empty(len(order), dtype=bool)
+    new[0] = True
+    np.not_equal(sorted_hash[1:], sorted_hash[:-1], out=new[1:])
+    starts = np.flatnonzero(new)
+    run = np.cumsum(new) - 1
+    # np.take gathers rows several times faster than fancy indexing does.
+    ordered_keys = np.take(keys, order, axis=0)
+    if ((ordered_keys[1:] != ordered_keys[:-1]).any(axis=1) & ~new[1:]).any():
+        first, inverse = unique_rows(keys)  # a hash collision: exact, slower
+    else:
+        first = np.minimum.reduceat(order, starts)
+        inverse = np.empty(len(order), dtype=np.int64)
+        inverse[order] = run
+    by_appearance = np.argsort(first)
+    rank = np.empty_like(by_appearance)
+    rank[by_appearance] = np.arange(len(by_appearance))
+    return first[by_appearance], rank[inverse]
+
+
+def distinct_positions(points: np.ndarray, first: np.ndarray, inverse: np.ndarray) -> int:
+    """How many exactly distinct positions ``points`` holds (``-0.0 == 0.0``), given its weld groups.
+
+    Almost always every vertex of a group is exactly its first vertex, and
+    the count is the number of groups; only the few that are not are sorted.
+
+    Parameters
+    ----------
+    points : (n, 3) float64
+    first, inverse : int64
+        As from :func:`weld_groups`.
+    """
+    differ = np.flatnonzero((points != np.take(points[first], inverse, axis=0)).any(axis=1))
+    if len(differ) == 0:
+        return len(first)
+    # + 0.0 turns -0.0 into 0.0, which compares equal to it; the group number
+    # keeps positions of different groups apart.
+    rows = np.column_stack([inverse[differ].astype(np.float64), points[differ] + 0.0])
+    return len(first) + len(np.unique(rows, axis=0))
+
+
+def first_of_each_row(rows: np.ndarray, bound: int) -> np.ndarray:
+    """The first of each distinct row of a table of vertex numbers, in increasing order.
+
+    While ``bound ** 3`` fits in int64, each row is packed into one integer
+    and only that column is sorted; beyond, the rows are lexsorted.
+
+    Parameters
+    ----------
+    rows : (m, 3) int64
+        Every entry in ``[0, bound)``.
+    bound : int
+
+    Returns
+    -------
+    (u,) int64
+        Row numbers.
+    """
+    if int(bound) ** 3 >= 2 ** 63:
+        return np.sort(unique_rows(rows)[0])
+    packed = (rows[:, 0] * bound + rows[:, 1]) * bound + rows[:, 2]
+    return np.sort(np.unique(packed, return_index=True)[1])
+
+
 def clean_surface(points, triangles, name="surface", source=None, units="mm",
-                  triangulated_polygons=0) -> Surface:
+                  triangulated_polygons=0, soup=False) -> Surface:
     """Weld coincident vertices and drop degenerate, duplicate and unused parts.
 
     Parameters
@@ -241,26 +342,25 @@ def clean_surface(points, triangles, name="surface", source=None, units="mm",
     points : (n, 3) float64
         Coordinates in mm.
     triangles : (m, 3) int64
+    soup : bool
+        The points are a triangle soup: each triangle's corners written out,
+        so a vertex appears once per triangle around it. The corners at
+        exactly the same position are one vertex of the file, not a weld:
+        ``welded_vertices`` counts only distinct positions merged (within
+        ``WELD_TOLERANCE_MM``), as for the same surface read as shared vertices.
 
     Returns
     -------
     Surface
     """
     where = source or name
-    n_in = len(points)
-    keys = np.round(points / WELD_TOLERANCE_MM).astype(np.int64)
-    first, inverse = unique_rows(keys)
-    # Unique rows come sorted by position; renumber by first appearance so
-    # vertex numbers (e.g. MediaPipe's landmark numbering) survive loading.
-    order = np.argsort(first, kind="stable")
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    inverse = rank[inverse.reshape(-1)]
-    welded_points = points[first[order]]
+    first, inverse = weld_groups(points)
+    welded_points = points[first]
     triangles = inverse[triangles]
+    n_in = distinct_positions(points, first, inverse) if soup else len(points)
     welded = n_in - len(welded_points)
 
-    p = welded_points[triangles]
+    p = np.take(welded_points, triangles, axis=0)
     doubled_area = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
     repeated = (
         (triangles[:, 0] == triangles[:, 1])
@@ -271,7 +371,7 @@ def clean_surface(points, triangles, name="surface", source=None, units="mm",
     triangles = triangles[~degenerate]
 
     sorted_tri = np.sort(triangles, axis=1)
-    kept = np.sort(unique_rows(sorted_tri)[0])
+    kept = first_of_each_row(sorted_tri, len(welded_points))
     duplicates = len(triangles) - len(kept)
     triangles = triangles[kept]
     if len(triangles) == 0:
@@ -279,6 +379,10 @@ def clean_surface(points, triangles, name="surface", source=None, units="mm",
             f"{where}: all {n_in and len(sorted_tri) + int(degenerate.sum())} triangles are "
             "degenerate (zero area); expected a surface with area"
         )
+
+    # Imported here: mesher.orientation brings scipy.sparse (about 0.3 s), which only
+    # cleaning needs, not every importer of Surface.
+    from .orientation import consistent_winding
 
     triangles, reoriented = consistent_winding(welded_points, triangles)
 
