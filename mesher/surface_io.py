@@ -1,10 +1,12 @@
-"""Surface files: reading and writing triangle surfaces through meshio.
+"""Surface files: reading and writing triangle surfaces.
 
-STL (ASCII and binary), OBJ, PLY, OFF, VTK and VTU. Reading triangulates
-polygons and hands the arrays to :func:`mesher.surface.surface_from_arrays`,
-which scales to mm, welds and cleans. What meshio itself prints is kept off
-the command line; a file that cannot be read is an
-:class:`~mesher.errors.InputFileError` naming it.
+STL (ASCII and binary), OBJ, PLY, OFF, VTK and VTU. A binary STL is read
+here (:func:`read_binary_stl`: its facets straight into numpy); the other
+formats, ASCII STL among them, through meshio, which is imported only then.
+Reading triangulates polygons and hands the arrays to
+:func:`mesher.surface.surface_from_arrays`, which scales to mm, welds and
+cleans. What meshio itself prints is kept off the command line; a file that
+cannot be read is an :class:`~mesher.errors.InputFileError` naming it.
 """
 
 from __future__ import annotations
@@ -30,6 +32,65 @@ SURFACE_FORMATS = {
     ".vtk": "vtk",
     ".vtu": "vtu",
 }
+
+#: One facet of a binary STL (50 bytes, little-endian): normal, three corners, attribute.
+STL_FACET = np.dtype([("normal", "<f4", (3,)), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
+
+#: A binary STL's 80-byte header and its uint32 triangle count.
+STL_HEADER_BYTES = 84
+
+
+def read_binary_stl(path) -> np.ndarray | None:
+    """The corners of a binary STL's triangles, or None for an ASCII STL.
+
+    A file is binary when its size is what the triangle count in its header
+    says, 84 + 50 x count bytes, whatever its header holds (some binary STLs
+    start with "solid", the mark of ASCII ones). Otherwise, a file with no
+    zero byte in its first kilobyte is text, an ASCII STL, and left to
+    meshio; any other is a binary STL of the wrong size.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    (3 m, 3) float64 or None
+        Corner ``3 t + k`` is corner ``k`` of triangle ``t``, as in the file
+        (no vertex shared yet: :func:`mesher.surface.clean_surface` welds them).
+
+    Raises
+    ------
+    InputFileError
+        A binary STL shorter or longer than its triangle count says.
+    """
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as stream:
+            head = stream.read(1024)
+            count = int.from_bytes(head[80:84], "little") if len(head) >= STL_HEADER_BYTES else None
+            expected = None if count is None else STL_HEADER_BYTES + STL_FACET.itemsize * count
+            if size == expected:
+                stream.seek(STL_HEADER_BYTES)
+                facets = np.fromfile(stream, dtype=STL_FACET, count=count)
+                if len(facets) == count:  # else the file shrank since stat(): as a short file
+                    return facets["corners"].astype(np.float64).reshape(-1, 3)
+    except OSError as exc:
+        raise InputFileError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if b"\0" not in head:
+        return None
+    if count is None:
+        raise InputFileError(
+            f"{path}: cannot be read as STL: {size:,} bytes, not text (ASCII STL) and shorter than "
+            f"the {STL_HEADER_BYTES}-byte header and triangle count of a binary STL"
+        )
+    hint = "cut short (truncated?)" if size < expected else "longer (a wrong count in the header?)"
+    raise InputFileError(
+        f"{path}: cannot be read as binary STL: {STL_HEADER_BYTES} + {STL_FACET.itemsize} x {count:,} = "
+        f"{expected:,} bytes expected for the {count:,} triangles its header counts, found {size:,}; "
+        f"the file is {hint}"
+    )
 
 
 def _triangles_from_cells(cells, where: str) -> tuple[np.ndarray, int]:
@@ -99,6 +160,31 @@ def _surface_from_meshio(mesh, path: Path, units: str, name: str | None) -> Surf
     return surface
 
 
+def _surface_from_corners(corners: np.ndarray, path: Path, units: str, name: str | None) -> Surface:
+    """The surface of a triangle soup from :func:`read_binary_stl`."""
+    where = str(path)
+    if len(corners) == 0:
+        raise InputFileError(f"{where}: holds no triangles or polygons; expected a surface")
+    triangles = np.arange(len(corners), dtype=np.int64).reshape(-1, 3)
+    return surface_from_arrays(corners, triangles, name=name or path.stem, source=where, units=units,
+                               soup=True)
+
+
+def _read_stl_here(path: Path, file_format: str, units: str, name: str | None) -> Surface | None:
+    """The surface of a binary STL, read without meshio; None for a file meshio must read.
+
+    That is any other format, an ASCII STL, and a binary STL with NaN or
+    infinite corners, whose SurfaceError counts and numbers vertices as
+    meshio's reading of the file welds them.
+    """
+    if file_format != "stl":
+        return None
+    corners = read_binary_stl(path)
+    if corners is None or not np.isfinite(corners).all():
+        return None
+    return _surface_from_corners(corners, path, units, name)
+
+
 def read_surface(path, units: str = "mm", name: str | None = None) -> Surface:
     """Read a surface file into a cleaned :class:`Surface` in mm.
 
@@ -114,13 +200,17 @@ def read_surface(path, units: str = "mm", name: str | None = None) -> Surface:
     Raises
     ------
     InputFileError
-        Missing, unreadable, unknown format, or no triangles in it.
+        Missing, unreadable, unknown format, a binary STL of the wrong size,
+        or no triangles in it.
     SurfaceError
         Bad geometry (see :func:`surface_from_arrays`).
     """
+    path, file_format = _checked_path(path)
+    surface = _read_stl_here(path, file_format, units, name)
+    if surface is not None:
+        return surface
     import meshio
 
-    path, file_format = _checked_path(path)
     said = io.StringIO()
     try:
         # meshio prints progress and warnings of its own; keep them off the CLI.
@@ -143,7 +233,7 @@ def read_surface(path, units: str = "mm", name: str | None = None) -> Surface:
 def read_surfaces(paths, units: str = "mm") -> list[Surface]:
     """Read several surface files at once, on two threads; as :func:`read_surface` each.
 
-    meshio's readers and the cleanup are mostly numpy work that releases the
+    The readers and the cleanup are numpy work, parts of which release the
     GIL. The redirection of meshio's printing is process-wide, so it wraps all
     the reads at once; when any file fails, the files are read again one by
     one, so the error is the one :func:`read_surface` gives for the first bad file.
@@ -158,7 +248,6 @@ def read_surfaces(paths, units: str = "mm") -> list[Surface]:
     list of Surface
         In the order of ``paths``.
     """
-    import meshio
     from concurrent.futures import ThreadPoolExecutor
 
     checked = [_checked_path(path) for path in paths]
@@ -167,6 +256,11 @@ def read_surfaces(paths, units: str = "mm") -> list[Surface]:
 
     def read(item):
         path, file_format = item
+        surface = _read_stl_here(path, file_format, units, None)
+        if surface is not None:
+            return surface
+        import meshio
+
         return _surface_from_meshio(meshio.read(path, file_format=file_format), path, units, None)
 
     try:

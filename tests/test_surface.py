@@ -5,14 +5,16 @@ from __future__ import annotations
 import io
 import warnings
 from contextlib import redirect_stderr, redirect_stdout
+from pathlib import Path
 
 import meshio
 import numpy as np
 import pytest
 
 from mesher.errors import InputFileError, MesherError, SurfaceError
+import mesher.surface as surface_module
 from mesher.surface import Surface, edge_use_counts, surface_from_arrays
-from mesher.surface_io import SURFACE_FORMATS, read_surface, read_surfaces, write_surface
+from mesher.surface_io import SURFACE_FORMATS, read_binary_stl, read_surface, read_surfaces, write_surface
 from synthetic import closed_box_surface, plane_surface
 
 #: A 100 x 100 mm plane of 4 x 4 squares: 25 vertices, 32 triangles, area 1e4 mm^2.
@@ -176,6 +178,189 @@ def test_write_surface_rejects_unknown_extension(tmp_path):
     with pytest.raises(InputFileError, match="plane.xyz"):
         write_surface(PLANE, tmp_path / "plane.xyz")
 
+
+
+# ------------------------------------------------------------------ binary STL reader
+
+def read_by_meshio(path, units="mm") -> Surface:
+    """The judge: meshio's STL reader (which shares vertices that are exactly equal), then the cleanup."""
+    with warnings.catch_warnings(), redirect_stdout(io.StringIO()), redirect_stderr(io.StringIO()):
+        warnings.simplefilter("ignore")
+        mesh = meshio.read(path, file_format="stl")
+    return surface_from_arrays(np.asarray(mesh.points, dtype=np.float64), mesh.cells_dict["triangle"],
+                               name=Path(path).stem, source=str(path), units=units)
+
+
+def assert_same_surface(got: Surface, expected: Surface):
+    """Bit for bit: the same points in the same order, the same triangles, the same report."""
+    assert got.points.tobytes() == expected.points.tobytes()
+    assert got.triangles.tobytes() == expected.triangles.tobytes()
+    assert got.points.shape == expected.points.shape and got.triangles.shape == expected.triangles.shape
+    assert (got.name, got.source, got.units, got.cleanup) == (expected.name, expected.source, expected.units,
+                                                               expected.cleanup)
+
+
+def _stl_soups():
+    """Corner arrays (m, 3, 3) that stress the welding: name -> corners."""
+    rng = np.random.default_rng(11)
+    plane = PLANE.points[PLANE.triangles]
+    box = closed_box_surface(hi=(40.0, 50.0, 60.0))
+    signed = np.array([[[0, 0, 0], [40, 0, 0], [0, 40, 0]], [[-0.0, -0.0, 0], [0, 40, 0], [-40, 0, 0]],
+                       [[0, 0, -0.0], [0, -40, 0], [40, 0, 0]], [[-0.0, 0, 0], [-40, 0, 0], [0, -40, 0]]])
+    # Tiny coordinates: distinct float32 values a few 1e-9 mm apart weld into one 1e-6 mm position.
+    tiny = (plane * 1e-5).astype(np.float32)
+    tiny[::7, 0, 0] = np.nextafter(tiny[::7, 0, 0], np.float32(1))
+    return {
+        "plane": plane,
+        "box": box.points[box.triangles],
+        "shuffled, corners rotated": plane[rng.permutation(len(plane))][:, [1, 2, 0]],
+        "duplicate and degenerate triangles": np.concatenate([plane, plane[:5, ::-1], plane[:3, [0, 0, 1]]]),
+        "signed zeros": signed,
+        "distinct floats within the tolerance": tiny,
+    }
+
+
+@pytest.mark.parametrize("units", ["mm", "cm"])
+@pytest.mark.parametrize("case", list(_stl_soups()))
+def test_binary_stl_reads_as_meshio_then_cleanup_did(tmp_path, case, units):
+    """The own reader welds once, in the cleanup; meshio welded exact repeats first. Same surface."""
+    path = tmp_path / "soup.stl"
+    write_binary_stl(path, _stl_soups()[case])
+    assert_same_surface(read_surface(path, units=units), read_by_meshio(path, units=units))
+
+
+def test_binary_stl_weld_counts_only_distinct_positions(tmp_path):
+    """Corners repeated exactly are one vertex of the file; merging distinct floats is a weld."""
+    path = tmp_path / "tiny.stl"
+    corners = _stl_soups()["distinct floats within the tolerance"]
+    write_binary_stl(path, corners)
+    surface = read_surface(path)
+    assert surface.cleanup.welded_vertices == read_by_meshio(path).cleanup.welded_vertices > 0
+    write_binary_stl(path, PLANE.points[PLANE.triangles])
+    assert read_surface(path).cleanup.welded_vertices == 0
+
+
+@pytest.mark.parametrize("name", ["niosh_medium_20k.stl", "niosh_medium_20k_face.stl",
+                                  "invert_m_on_niosh_medium.stl"])
+def test_real_binary_stls_read_as_meshio_then_cleanup_did(shared_data, name):
+    path = next(shared_data.glob(f"*/{name}"))
+    assert_same_surface(read_surface(path), read_by_meshio(path))
+
+
+def test_binary_stl_is_read_without_meshio(tmp_path, monkeypatch):
+    path = tmp_path / "plane.stl"
+    write_binary_stl(path, PLANE.points[PLANE.triangles], header=b"solid but binary")
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("meshio.read called for a binary STL")
+
+    monkeypatch.setattr(meshio, "read", refuse)
+    assert_is_plane(read_surface(path))
+    assert [s.n_triangles for s in read_surfaces([path, path])] == [32, 32]
+
+
+def test_read_binary_stl_gives_the_corners_in_file_order(tmp_path):
+    path = tmp_path / "plane.stl"
+    corners = PLANE.points[PLANE.triangles].astype(np.float32)
+    write_binary_stl(path, corners)
+    got = read_binary_stl(path)
+    assert got.dtype == np.float64 and got.shape == (96, 3)
+    np.testing.assert_array_equal(got, corners.reshape(-1, 3))
+
+
+def test_ascii_stl_is_left_to_meshio(tmp_path):
+    path = tmp_path / "ascii.stl"
+    write_ascii_stl(path, PLANE.points[PLANE.triangles])
+    assert read_binary_stl(path) is None
+    assert_same_surface(read_surface(path), read_by_meshio(path))
+
+
+def test_stl_without_triangles(tmp_path):
+    path = tmp_path / "none.stl"
+    write_binary_stl(path, np.zeros((0, 3, 3)))
+    assert path.stat().st_size == 84
+    with pytest.raises(InputFileError, match="none.stl: holds no triangles"):
+        read_surface(path)
+
+
+def test_wrong_size_binary_stl_says_what_was_expected(tmp_path):
+    """The example of issue 19: a count of 1000 triangles in a file of 40,084 bytes."""
+    path = tmp_path / "short.stl"
+    write_binary_stl(path, np.zeros((1000, 3, 3)))
+    path.write_bytes(path.read_bytes()[:40_084])
+    with pytest.raises(InputFileError) as caught:
+        read_surface(path)
+    assert str(caught.value) == (
+        f"{path}: cannot be read as binary STL: 84 + 50 x 1,000 = 50,084 bytes expected for the "
+        "1,000 triangles its header counts, found 40,084; the file is cut short (truncated?)"
+    )
+
+
+@pytest.mark.parametrize("header", [b"binary", b"solid but binary"])
+@pytest.mark.parametrize("cut", [1, 49, 50, 51, 1600 - 1, 1600 + 2])
+def test_truncated_or_padded_binary_stl_is_an_input_error(tmp_path, header, cut):
+    """Cut anywhere in the facets (or two bytes too many), with or without a "solid" header."""
+    path = tmp_path / "plane.stl"
+    write_binary_stl(path, PLANE.points[PLANE.triangles], header=header)
+    data = path.read_bytes()
+    size = 84 + cut if cut <= 1600 else len(data) + 2
+    path.write_bytes((data + b"\0\0")[:size])
+    with pytest.raises(InputFileError) as caught:
+        read_surface(path)
+    message = str(caught.value)
+    assert message.startswith(f"{path}: cannot be read as binary STL: 84 + 50 x 32 = 1,684 bytes")
+    assert f"found {size:,}" in message
+    assert ("longer" if size > 1684 else "cut short") in message
+
+
+@pytest.mark.parametrize("size", [1, 40, 83])
+def test_binary_stl_shorter_than_its_header(tmp_path, size):
+    path = tmp_path / "stub.stl"
+    path.write_bytes(bytes(size))
+    with pytest.raises(InputFileError) as caught:
+        read_surface(path)
+    assert str(caught.value) == (f"{path}: cannot be read as STL: {size:,} bytes, not text (ASCII STL) and "
+                                 "shorter than the 84-byte header and triangle count of a binary STL")
+
+
+def test_read_surfaces_gives_the_single_file_error_for_a_short_stl(tmp_path):
+    write_surface(closed_box_surface(), tmp_path / "box.stl")
+    (tmp_path / "short.stl").write_bytes((tmp_path / "box.stl").read_bytes()[:500])
+    with pytest.raises(InputFileError) as alone:
+        read_surface(tmp_path / "short.stl")
+    with pytest.raises(InputFileError) as both:
+        read_surfaces([tmp_path / "box.stl", tmp_path / "short.stl"])
+    assert str(both.value) == str(alone.value)
+    assert "cut short" in str(alone.value)
+
+
+def test_weld_falls_back_to_the_lexsort_when_hashes_collide(monkeypatch):
+    """With the mixing constants 1, 1, 1 the hash is k0 ^ k1 ^ k2: (1, 2, 0) and (2, 1, 0) collide."""
+    corners = np.concatenate([PLANE.points[PLANE.triangles], PLANE.points[PLANE.triangles][:, :, [1, 0, 2]]])
+    soup = corners.reshape(-1, 3)
+    triangles = np.arange(len(soup)).reshape(-1, 3)
+    expected = surface_from_arrays(soup, triangles, soup=True)
+    first, inverse = surface_module.weld_groups(soup)
+    lexsorts = []
+    unique_rows = surface_module.unique_rows
+    monkeypatch.setattr(surface_module, "unique_rows", lambda rows: lexsorts.append(len(rows)) or unique_rows(rows))
+    monkeypatch.setattr(surface_module, "_KEY_MIX", np.ones(3, dtype=np.uint64))
+    collided = surface_module.weld_groups(soup)
+    assert lexsorts == [len(soup)]
+    np.testing.assert_array_equal(collided[0], first)
+    np.testing.assert_array_equal(collided[1], inverse)
+    assert_same_surface(surface_from_arrays(soup, triangles, soup=True), expected)
+
+
+def test_weld_numbers_positions_by_first_appearance():
+    points = np.array([[5.0, 0, 0], [1.0, 0, 0], [5.0, 0, 0], [-0.0, 0, 0], [0.0, 0, 0], [1.0, 0, 0]])
+    first, inverse = surface_module.weld_groups(points)
+    np.testing.assert_array_equal(first, [0, 1, 3])
+    np.testing.assert_array_equal(inverse, [0, 1, 0, 2, 2, 1])
+    assert surface_module.distinct_positions(points, first, inverse) == 3  # -0.0 is 0.0
+    nudged = points.copy()
+    nudged[2, 0] = np.nextafter(5.0, 6.0)
+    assert surface_module.distinct_positions(nudged, *surface_module.weld_groups(nudged)) == 4
 
 # ------------------------------------------------------------------ cleaning
 
