@@ -1,7 +1,12 @@
 """The ``pentamesh`` command line.
 
 Each subcommand is one module in :mod:`mesher.commands` defining ``NAME``,
-``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``. Errors of the
+``HELP``, ``add_arguments(parser)`` and ``run(args) -> int``. Only the chosen
+subcommand's flags are made (``pentamesh --help`` lists the others by their
+``HELP``), from plain data where they show the settings types' defaults
+(:mod:`mesher.commands._catalogue`); a command module imports numpy and the
+meshing modules only in the functions that run it, so the help texts import
+no numpy. Errors of the
 :class:`~mesher.errors.MesherError` family (bad input) become one line on
 stderr and exit status 2. An :class:`~mesher.errors.InternalError`, or any
 other exception no check anticipated, is a bug: one line on stderr asking for
@@ -14,7 +19,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
-import pkgutil
 import sys
 
 #: Environment variable that makes every error print its traceback first.
@@ -32,16 +36,26 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _commands():
+    """Every command module, by ORDER: the ``mesher/commands/*.py`` not starting with ``_``."""
     from . import commands
 
-    found = []
-    for info in sorted(pkgutil.iter_modules(commands.__path__), key=lambda i: i.name):
-        if not info.name.startswith("_"):
-            found.append(importlib.import_module(f"{commands.__name__}.{info.name}"))
+    # A listing of the folder rather than pkgutil.iter_modules, which imports inspect (10 ms).
+    names = sorted({entry.name[:-3] for folder in commands.__path__ for entry in os.scandir(folder)
+                    if entry.name.endswith(".py") and not entry.name.startswith("_")})
+    found = [importlib.import_module(f"{commands.__name__}.{name}") for name in names]
     return sorted(found, key=lambda m: getattr(m, "ORDER", 50))
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(commands=None) -> argparse.ArgumentParser:
+    """The ``pentamesh`` parser.
+
+    Parameters
+    ----------
+    commands : collection of str, optional
+        The subcommands whose flags are added; the others are there with their
+        one-line help only (all that ``pentamesh --help`` shows of them).
+        None: every subcommand's flags.
+    """
     from . import __version__
 
     parser = _Parser(
@@ -54,7 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for module in _commands():
         command = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
-        module.add_arguments(command)
+        if commands is None or module.NAME in commands:
+            module.add_arguments(command)
         command.set_defaults(_run=module.run)
     return parser
 
@@ -96,12 +111,25 @@ def _run(argv) -> int:
     from .resources import prefer_small_pages
 
     prefer_small_pages()  # before the commands import numpy
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(commands=_chosen_command(argv))
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()
         return EXIT_BAD_INPUT
     return int(args._run(args) or 0)
+
+
+def _chosen_command(argv) -> tuple:
+    """The subcommand ``argv`` names, as a 0- or 1-tuple: its first word not starting with ``-``.
+
+    The top-level options (``-h``, ``--version``) take no value, so the first
+    other word is the subcommand; a word that is none is refused by argparse.
+    """
+    for word in argv:
+        if not word.startswith("-"):
+            return (word,)
+    return ()
 
 
 def internal_error_line(exc: BaseException) -> str:

@@ -3,20 +3,19 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
-from ..atomic import atomic_output
 from ..errors import ParameterError
-from ._settings_args import describe, positive_float, positive_int
+from ._settings_args import positive_float, positive_int, shown_default
 
 
-def add_layer_arguments(parser: argparse.ArgumentParser, default_rule) -> None:
+def add_layer_arguments(parser: argparse.ArgumentParser, settings: str) -> None:
     """``--layers N | --spacing MM | --first-layer MM [--growth R] [--graded-side S]``.
 
-    ``default_rule`` is the settings type's own rule, shown as the default.
+    ``settings`` names the settings type (``"MeshSettings"``) whose own layer
+    rule is shown as the default.
     """
-    group = parser.add_argument_group(f"layers along the columns (default {describe(default_rule)})")
+    group = parser.add_argument_group(f"layers along the columns (default {shown_default(settings, 'layers')})")
     group.add_argument("--layers", type=positive_int, metavar="N", help="number of layers in every column")
     group.add_argument("--spacing", type=positive_float, metavar="MM",
                        help="largest layer height; the layer count follows the thickest column")
@@ -45,13 +44,15 @@ def layers_from_args(args):
     return None
 
 
-def add_smoothing_arguments(group, default) -> None:
-    """``--smooth N [--smooth-lambda L] [--smooth-mu M]`` with ``default`` (a Smoothing) shown."""
+def add_smoothing_arguments(group, settings: str) -> None:
+    """``--smooth N [--smooth-lambda L] [--smooth-mu M]`` with the smoothing of ``settings`` (a type's name) shown."""
     # A plain int: Smoothing itself says what range it takes.
     group.add_argument("--smooth", type=int, metavar="N",
-                       help=f"Taubin iterations, 0 = off (default {default.iterations})")
-    group.add_argument("--smooth-lambda", type=float, metavar="L", help=f"Taubin lambda (default {default.lam:g})")
-    group.add_argument("--smooth-mu", type=float, metavar="M", help=f"Taubin mu (default {default.mu:g})")
+                       help=f"Taubin iterations, 0 = off (default {shown_default(settings, 'smoothing.iterations')})")
+    group.add_argument("--smooth-lambda", type=float, metavar="L",
+                       help=f"Taubin lambda (default {shown_default(settings, 'smoothing.lam')})")
+    group.add_argument("--smooth-mu", type=float, metavar="M",
+                       help=f"Taubin mu (default {shown_default(settings, 'smoothing.mu')})")
 
 
 def smoothing_from_args(args, default):
@@ -189,6 +190,10 @@ def export_with_report(mesh, report: dict, args):
 
 def write_report(report, path) -> None:
     """Write a report (MeshReport or dict) as JSON, atomically."""
+    import json
+
+    from ..atomic import atomic_output
+
     report = report.as_dict() if hasattr(report, "as_dict") else report
     with atomic_output(path) as tmp:
         Path(tmp).write_text(json.dumps(report, indent=2, default=float) + "\n")

@@ -19,11 +19,11 @@ FLAGGED = GRID_FLAGS + EXTERIOR_FLAGS + LAYER_FLAGS + RESPIRATOR_FLAGS + LIMIT_F
 
 
 def add_arguments(parser) -> None:
-    from ..settings import CfdSettings
-    from ._settings_args import add_settings_arguments
+    from ._settings_args import add_settings_arguments, shown_default
 
-    defaults = CfdSettings()
-    outside = defaults.outside_layers
+    def shown(key):
+        return shown_default("CfdSettings", key)
+
     parser.add_argument("head", help="the headform surface (closed or open)")
     parser.add_argument("respirator", help="the respirator: a closed shell with wall thickness, or an open surface")
     add_output_arguments(parser)
@@ -33,33 +33,34 @@ def add_arguments(parser) -> None:
                              "respirator), zone III 6 x 0.5 mm + 20 layers, domain 160 mm deep (flags given "
                              "replace the preset's values)")
     grid = parser.add_argument_group("Segment K")
-    add_settings_arguments(grid, CfdSettings, GRID_FLAGS)
+    add_settings_arguments(grid, "CfdSettings", GRID_FLAGS)
     grid.add_argument("--size", type=positive_float, nargs=2, metavar=("W", "H"),
                       help="Segment K size, centred on the respirator (mm; default: the margin decides)")
     ext = parser.add_argument_group("exterior")
-    add_settings_arguments(ext, CfdSettings, EXTERIOR_FLAGS)
+    add_settings_arguments(ext, "CfdSettings", EXTERIOR_FLAGS)
     ext.add_argument("--exterior", metavar="FILE", help="an exterior surface instead of the plane")
     layers = parser.add_argument_group("layers")
-    add_settings_arguments(layers, CfdSettings, LAYER_FLAGS)
+    add_settings_arguments(layers, "CfdSettings", LAYER_FLAGS)
     layers.add_argument("--outside-layers", type=positive_int, metavar="N",
-                        help=f"layers of the outside air (default {outside.n_layers(None)})")
+                        help=f"layers of the outside air (default {shown('outside_layers.n_layers')})")
     layers.add_argument("--first-layer", type=positive_float, metavar="MM",
-                        help=f"outside air: boundary layer height on the respirator (default {outside.first_mm:g} mm)")
+                        help="outside air: boundary layer height on the respirator "
+                             f"(default {shown('outside_layers.first_mm')} mm)")
     layers.add_argument("--growth", type=positive_float, metavar="R",
-                        help=f"outside air: boundary layer growth (default {outside.growth:g})")
+                        help=f"outside air: boundary layer growth (default {shown('outside_layers.growth')})")
     layers.add_argument("--boundary-layers", type=positive_int, metavar="M",
-                        help=f"outside air: graded layers (default {outside.n_graded})")
+                        help=f"outside air: graded layers (default {shown('outside_layers.n_graded')})")
     resp = parser.add_argument_group("respirator")
-    add_settings_arguments(resp, CfdSettings, RESPIRATOR_FLAGS)
+    add_settings_arguments(resp, "CfdSettings", RESPIRATOR_FLAGS)
     steep = resp.add_mutually_exclusive_group()
-    add_settings_arguments(steep, CfdSettings, ("max_wall_slope",))
+    add_settings_arguments(steep, "CfdSettings", ("max_wall_slope",))
     steep.add_argument("--keep-steep-walls", action="store_true",
                        help="mesh the respirator's walls exactly as found, however steep")
     opts = parser.add_argument_group("meshing")
     opts.add_argument("--smooth", type=int, metavar="N",
-                      help=f"Taubin iterations, 0 = off (default {defaults.smoothing.iterations})")
+                      help=f"Taubin iterations, 0 = off (default {shown('smoothing.iterations')})")
     opts.add_argument("--no-repair", action="store_true", help="keep the cells checkMesh would reject")
-    add_settings_arguments(opts, CfdSettings, LIMIT_FLAGS)
+    add_settings_arguments(opts, "CfdSettings", LIMIT_FLAGS)
     opts.add_argument("--units", choices=("mm", "cm", "m"), default="mm", help="units of the surface files (default mm)")
 
 

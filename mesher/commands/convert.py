@@ -26,8 +26,6 @@ import warnings
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
-import numpy as np
-
 NAME = "convert"
 HELP = "convert a wedge volume mesh between formats (Gmsh, VTU, Fluent, Abaqus, FEBio, ...)"
 ORDER = 40
@@ -37,13 +35,12 @@ KNOWN_KINDS = {"lateral": "patch"}
 
 
 def add_arguments(parser) -> None:
-    from ..export import FORMATS, _load_all
+    from ._catalogue import FORMATS  # the registry's formats, without importing the writers
 
-    _load_all()
     parser.add_argument("input", metavar="IN",
                         help="volume mesh with wedges (any format meshio reads, or a Fluent .msh)")
     parser.add_argument("output", metavar="OUT", help="file to write; the extension picks the format")
-    parser.add_argument("--format", choices=sorted(FORMATS), help="output format (needed for Fluent .msh)")
+    parser.add_argument("--format", choices=[row[0] for row in FORMATS], help="output format (needed for Fluent .msh)")
     parser.add_argument("--force", action="store_true", help="write even if some wedges have non-positive volume")
 
 
@@ -71,6 +68,8 @@ def read_volume_mesh(path):
         The file is missing or unreadable, holds no wedges, or holds other
         volume cells.
     """
+    import numpy as np
+
     from ..errors import InputFileError
     from ..volume import VolumeMesh, wedge_volumes
 
@@ -143,6 +142,8 @@ _SIX_NODE_WEDGES = {"wedge", "VTK_LAGRANGE_WEDGE"}
 
 def _checked_wedges(raw, path):
     """The nodes (n, 3) float64, wedges (k, 6) int64 and wedge blocks of a meshio mesh, or an InputFileError."""
+    import numpy as np
+
     from ..errors import InputFileError
 
     others = sorted({block.type for block in raw.cells if block.type in _OTHER_VOLUME_CELLS
@@ -171,14 +172,18 @@ def _checked_wedges(raw, path):
 
 def _per_cell(raw, blocks, key):
     """(k,) array: a cell data array over the wedge blocks, or None if the file has none."""
+    import numpy as np
+
     data = raw.cell_data.get(key)
     if data is None:
         return None
     return np.concatenate([np.asarray(data[i]) for i in blocks])
 
 
-def _zones(raw, blocks, names) -> tuple[np.ndarray, tuple]:
-    """Zone of each wedge and the zone names: Gmsh physical volumes, else the ``zone`` cell data."""
+def _zones(raw, blocks, names) -> tuple:
+    """Zone of each wedge ((k,) int32) and the zone names: Gmsh physical volumes, else the ``zone`` cell data."""
+    import numpy as np
+
     physical = raw.cell_data.get("gmsh:physical")
     if physical is not None:
         tags = np.concatenate([np.asarray(physical[i]) for i in blocks]).astype(np.int64)
@@ -194,6 +199,8 @@ def _zones(raw, blocks, names) -> tuple[np.ndarray, tuple]:
 
 def _face_sets_from_physical(raw, wedges, zone, names, path):
     """Face sets ``(cell, local_face)`` from the physical surfaces of a Gmsh file."""
+    import numpy as np
+
     from ..errors import InputFileError
     from ..volume import WEDGE_FACES
 

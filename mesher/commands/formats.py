@@ -3,7 +3,10 @@
 One row per registered format: its name, the file endings it is written for,
 whether it is the one chosen for those endings when no ``--format`` is given,
 and what it holds. The "default" column is worked out by the same lookup
-``write_mesh`` uses, so it cannot drift from what the other commands do.
+``write_mesh`` uses (:func:`format_rows`), so it cannot drift from what the
+other commands do. The command prints the rows recorded in
+:mod:`mesher.commands._catalogue`, which ``tests/test_startup.py`` checks
+against :func:`format_rows`, so that it loads neither numpy nor the writers.
 """
 
 from __future__ import annotations
@@ -37,8 +40,10 @@ def format_rows() -> list[tuple[str, str, str, str]]:
 
 
 def run(args) -> int:
+    from ._catalogue import FORMATS
+
     header = ("format", "extensions", "default", "description")
-    rows = [header, *format_rows()]
+    rows = [header, *FORMATS]
     widths = [max(len(row[i]) for row in rows) for i in range(3)]
     for row in rows:
         print("  ".join(cell.ljust(width) for cell, width in zip(row[:3], widths)) + "  " + row[3])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ._common import (add_frame_arguments, add_layer_arguments, add_output_arguments, add_smoothing_arguments,
                       check_output_target, export_with_report, frame_from_args, layer_changes)
-from ._settings_args import add_settings_arguments
+from ._settings_args import add_settings_arguments, shown_default
 
 NAME = "mesh"
 HELP = "mesh the volume between two surfaces with layers of wedges"
@@ -17,23 +17,22 @@ FLAGGED = ("grid_mm", "refine_mm", "min_thickness_mm", "max_slope", "wall_layer_
 
 
 def add_arguments(parser) -> None:
-    from ..settings import MeshSettings
-
     parser.add_argument("surface1", help="the lower surface (e.g. the headform); z points from it to surface 2")
     parser.add_argument("surface2", help="the upper surface (e.g. the respirator)")
     add_output_arguments(parser)
     grid = parser.add_argument_group("Segment K (the base grid)")
-    add_settings_arguments(grid, MeshSettings, ("grid_mm", "refine_mm"))
-    add_layer_arguments(parser, MeshSettings().layers)
+    add_settings_arguments(grid, "MeshSettings", ("grid_mm", "refine_mm"))
+    add_layer_arguments(parser, "MeshSettings")
     opts = parser.add_argument_group("meshing")
-    add_smoothing_arguments(opts, MeshSettings().smoothing)
-    add_settings_arguments(opts, MeshSettings, FLAGGED[2:])
+    add_smoothing_arguments(opts, "MeshSettings")
+    add_settings_arguments(opts, "MeshSettings", FLAGGED[2:])
     opts.add_argument("--no-wall-cap", action="store_true",
                       help="keep the layer rule exactly (the paper's); may fail checkMesh on steep, deep regions")
     opts.add_argument("--units", choices=("mm", "cm", "m"), default="mm", help="units of both surface files (default mm)")
     add_frame_arguments(opts)
     opts.add_argument("--names", nargs=2, metavar=("NAME1", "NAME2"),
-                      help=f"names of the boundary sets on the two surfaces (default {' '.join(MeshSettings().surface_names)})")
+                      help="names of the boundary sets on the two surfaces "
+                           f"(default {shown_default('MeshSettings', 'surface_names')})")
 
 
 def settings_from_args(args):

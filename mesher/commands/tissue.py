@@ -22,7 +22,6 @@ FLAGGED = ("grid_mm", "method", "offset", "min_thickness_mm", "max_cell_skewness
 
 
 def add_arguments(parser) -> None:
-    from ..settings import TissueSettings
     from ._common import add_layer_arguments, add_smoothing_arguments
     from ._settings_args import add_settings_arguments
 
@@ -32,10 +31,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--format", help="output format name (e.g. gmsh22, fluent)")
     parser.add_argument("--table", default="ttable2023", metavar="NAME|FILE",
                         help="depth table for landmarks without a depth: ttable2023 (default), rhine1983 or a CSV file")
-    defaults = TissueSettings()
-    add_settings_arguments(parser, TissueSettings, FLAGGED)
-    add_layer_arguments(parser, defaults.layers)
-    add_smoothing_arguments(parser.add_argument_group("smoothing"), defaults.smoothing)
+    add_settings_arguments(parser, "TissueSettings", FLAGGED)
+    add_layer_arguments(parser, "TissueSettings")
+    add_smoothing_arguments(parser.add_argument_group("smoothing"), "TissueSettings")
     parser.add_argument("--units", default="mm", choices=("mm", "cm", "m"),
                         help="units of the face file and of the landmark coordinates (default mm)")
     parser.add_argument("--report", metavar="FILE.json", help="write the thickness and mesh report here")
