@@ -139,9 +139,7 @@ def facing_sheets(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     the surface from different layers of it (a seal flap in one column, the
     cup behind it in the other): no wedge may join them.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
+    from .components import connected_components
     from .edges import edge_incidence
 
     p = points[triangles]
@@ -155,8 +153,6 @@ def facing_sheets(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     pair = sorted_edges[1:] == sorted_edges[:-1]
     a, b = order[:-1][pair] // 3, order[1:][pair] // 3
     same = (sign[a] == sign[b]) & (sign[a] != 0)
-    graph = coo_matrix((np.ones(int(same.sum())), (a[same], b[same])), shape=(m, m))
-    _, labels = connected_components(graph, directed=False)
-    labels = labels.astype(np.int64)
+    labels = connected_components(m, a[same], b[same])
     labels[sign == 0] = -1
     return labels

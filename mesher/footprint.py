@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .components import connected_components
 from .edges import edge_incidence
 from .errors import ParameterError
 from .indexing import unique_bounded
@@ -303,21 +304,20 @@ def boundary_edges(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def triangle_components(triangles: np.ndarray, n_nodes: int) -> np.ndarray:
-    """(t,) int64: connected-component label of each triangle (sharing edges)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
+    """(t,) int64: connected-component label of each triangle (sharing edges), numbered by smallest triangle."""
     t = len(triangles)
     if t == 0:
         return np.zeros(0, dtype=np.int64)
     _, inverse, _ = edge_incidence(triangles, n_nodes)
     inverse = inverse.ravel()
-    tri_of = np.repeat(np.arange(t), 3)
-    # Triangle-edge incidence; components of the bipartite graph join triangles over edges.
-    n_edges = inverse.max() + 1
-    graph = coo_matrix((np.ones(3 * t), (tri_of, t + inverse)), shape=(t + n_edges, t + n_edges))
-    _, labels = connected_components(graph, directed=False)
-    return labels[:t].astype(np.int64)
+    # Join each triangle to the first triangle using the same edge.
+    order = np.argsort(inverse, kind="stable")
+    sorted_edges = inverse[order]
+    starts = np.r_[True, sorted_edges[1:] != sorted_edges[:-1]]
+    first = np.maximum.accumulate(np.where(starts, np.arange(len(order)), 0))
+    a, b = order // 3, order[first] // 3
+    joined = a != b
+    return connected_components(t, a[joined], b[joined])
 
 
 def refine_cells_where(coarse: Lattice, points: np.ndarray, triangles: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .components import connected_components
 from .edges import edge_slots
 
 
@@ -40,10 +41,6 @@ def consistent_winding(points: np.ndarray, triangles: np.ndarray) -> tuple[np.nd
     edges (more than two triangles) and non-orientable pieces are left as they
     are.
     """
-    # Imported here, not with the module: scipy.sparse costs 0.2 s to import.
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     m = len(triangles)
     if m == 0:
         return triangles, 0
@@ -56,8 +53,7 @@ def consistent_winding(points: np.ndarray, triangles: np.ndarray) -> tuple[np.nd
     same_way = (tail[first] < head[first]) == (tail[second] < head[second])
     rows = np.concatenate([t1, t1 + m])
     cols = np.concatenate([np.where(same_way, t2 + m, t2), np.where(same_way, t2, t2 + m)])
-    graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(2 * m, 2 * m))
-    _, label = connected_components(graph, directed=False)
+    label = connected_components(2 * m, rows, cols)
     as_is, flipped_state = label[:m], label[m:]
     orientable = as_is != flipped_state
     # Of two mirror components, the one with the smaller label keeps its winding.

@@ -97,9 +97,6 @@ def settings_from_args(args):
 def run(args) -> int:
     import time
 
-    # Used on load (consistent windings): imported here so that "load" times the reading, not the import.
-    import scipy.sparse.csgraph  # noqa: F401
-
     from ..stack import mesh_cfd
     from ..surface_io import read_surfaces
 

@@ -53,9 +53,6 @@ def settings_from_args(args):
 def run(args) -> int:
     import time
 
-    # Used on load (consistent windings): imported here so that "load" times the reading, not the import.
-    import scipy.sparse.csgraph  # noqa: F401
-
     from ..pipeline import mesh_two_surfaces
     from ..surface_io import read_surfaces
 
