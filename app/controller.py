@@ -85,6 +85,10 @@ class Controller(LandmarkHandlers, SessionHandlers, MeshHandlers):
                 cleared = self._template_or_empty()
             self.state.reset_history(dataclasses.replace(self.state.document, landmarks=cleared), saved=False)
         self.state.mesh_result = self.state.mesh_document = None
+        warnings = getattr(getattr(surface, "cleanup", None), "warnings", ())
+        if warnings:
+            # E.g. a size no head has: the file is likely in other units (the status line says so).
+            self.state.status = f"warning: {warnings[0]}"
         self._after_edit()
         return True
 

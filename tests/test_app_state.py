@@ -443,3 +443,15 @@ def test_open_surface_goes_where_the_mode_says(ctl, tmp_path):
     assert s.default_open_role() == "surface2"
     assert ctl.open_surface(path, role="surface1")
     assert s.surfaces["surface2"].surface is cup
+
+
+def test_a_surface_of_no_heads_size_says_so_in_the_status_line(ctl, tmp_path):
+    """A scan in other units (9 x 8 x 5 units read as mm) is opened and its size warning shown."""
+    from mesher.demo import demo_face
+    from mesher.surface_io import write_surface
+
+    face = demo_face()
+    small = face.transformed(face.points / 20.0)
+    write_surface(small, tmp_path / "scan.stl")
+    assert ctl.open_surface(tmp_path / "scan.stl")
+    assert ctl.state.status.startswith("warning:") and "other units" in ctl.state.status
