@@ -23,7 +23,7 @@ import dataclasses
 
 import numpy as np
 
-from mesher.errors import InternalError, MesherError
+from mesher.errors import MesherError
 
 from .handlers.base import BUG_NOTE, NullView
 from .handlers.landmarks import LandmarkHandlers
@@ -68,13 +68,9 @@ class Controller(LandmarkHandlers, SessionHandlers, MeshHandlers):
 
     def open_surface(self, path, role: str | None = None, units: str = "mm") -> bool:
         """Read a surface file into ``role`` (default: :meth:`AppState.default_open_role`)."""
-        try:
-            surface = self.backend.read_surface(path, units)
-        except MesherError as exc:
-            self._error("Cannot open surface", exc)
-            return False
-        except InternalError as exc:
-            self._bug("Open surface", exc)
+        ok, surface = self._attempt("Open surface", lambda: self.backend.read_surface(path, units),
+                                    failed="Cannot open surface")
+        if not ok:
             return False
         role = role or self.state.default_open_role()
         self.state.surfaces[role] = SurfaceSlot(surface, role)

@@ -21,17 +21,16 @@ from .layout import ColumnLayout
 from .levels import Graded, column_levels
 from .repair import RepairLimits
 from .settings import MeshSettings
-from .report import stack_report, surface_summary
+from .report import stack_report
 from .resources import BYTES_PER_WEDGE, check_memory
 from .smooth import taubin_smooth_levels
-from .stack_core import (StackCells, assemble, columns_over, dual_areas, extrude_cells, front_end, keep_pieces,
-                         overlap_bounds, resolve_frame, triangle_slopes)
+from .stack_core import (StackCells, assemble, columns_over, dual_areas, extrude_cells, front_end, overlap_bounds,
+                         triangle_slopes)
 from .stages import Cancelled, StageClock
 from .surface import Surface
 from .volume import VolumeMesh
 
-__all__ = ["Cancelled", "MeshResult", "MeshSettings", "dual_areas", "keep_pieces", "mesh_two_surfaces", "resolve_frame",
-           "surface_summary", "triangle_slopes"]
+__all__ = ["Cancelled", "MeshResult", "MeshSettings", "mesh_two_surfaces"]
 
 
 @dataclass(frozen=True)

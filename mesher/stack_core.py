@@ -33,7 +33,7 @@ from .footprint import Footprint, segment_k, triangle_components
 from .frame import Frame, frame_from_axis, identity_frame, oriented_toward, pca_frame
 from .indexing import unique_bounded
 from .layout import ColumnLayout
-from .project import RayHits, cast_z_rays_each, close_shell_seams, surface_orientation
+from .project import cast_z_rays_each, close_shell_seams, surface_orientation
 from .repair import RepairLimits, RepairResult, repair_columns
 from .surface import Surface
 from .volume import VolumeMesh
@@ -354,5 +354,5 @@ def assemble(frame: Frame, footprint: Footprint, active: np.ndarray, settings,
                      volumes)
 
 
-__all__ = ["Assembled", "FrontEnd", "RayHits", "StackCells", "assemble", "columns_over", "dual_areas",
+__all__ = ["Assembled", "FrontEnd", "StackCells", "assemble", "columns_over", "dual_areas",
            "extrude_cells", "front_end", "keep_pieces", "overlap_bounds", "resolve_frame", "triangle_slopes"]

@@ -72,6 +72,28 @@ class HandlerBase:
         what = str(exc) if isinstance(exc, InternalError) else f"{type(exc).__name__}: {exc}"
         self._show_error(f"{title}: internal error", f"{what}\n\n{BUG_NOTE}")
 
+    def _attempt(self, what: str, action, expected=(MesherError,), failed: str | None = None):
+        """Run ``action()``: ``(True, its value)``, or ``(False, None)`` after showing why.
+
+        Parameters
+        ----------
+        what : str
+            The action, as a bug's title names it ("Save session").
+        action : callable
+        expected : tuple of exception types
+            Bad input (or a refused action), shown under ``failed``; an
+            :class:`InternalError` is shown as a bug. Nothing else is caught.
+        failed : str, optional
+            The title of bad input; default ``f"{what} failed"``.
+        """
+        try:
+            return True, action()
+        except InternalError as exc:
+            self._bug(what, exc)
+        except expected as exc:
+            self._error(failed or f"{what} failed", exc)
+        return False, None
+
     def _show_error(self, title: str, message: str) -> None:
         self.state.last_error = f"{title}: {message}"
         self.view.show_error(title, message)

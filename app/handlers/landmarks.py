@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mesher.errors import InternalError, MesherError
+from mesher.errors import MesherError
 from mesher.tolerances import MAX_TISSUE_DEPTH_MM, TABLE_WARN_SD
 
 from .base import HandlerBase
@@ -102,13 +102,10 @@ class LandmarkHandlers(HandlerBase):
         if slot is None:
             self._error("Import landmarks", ValueError("no face surface loaded"))
             return False
-        try:
-            read = self.backend.read_landmarks(path, slot.surface, self.state.document)
-        except (MesherError, OSError) as exc:
-            self._error("Import landmarks failed", exc)
-            return False
-        except InternalError as exc:
-            self._bug("Import landmarks", exc)
+        ok, read = self._attempt("Import landmarks",
+                                 lambda: self.backend.read_landmarks(path, slot.surface, self.state.document),
+                                 (MesherError, OSError))
+        if not ok:
             return False
         by_name = {lm.name: lm for lm in read}
         merged = [by_name.pop(lm.name, lm) for lm in self.state.landmarks]
@@ -118,15 +115,13 @@ class LandmarkHandlers(HandlerBase):
 
     def export_landmarks(self, path) -> bool:
         slot = self.state.face_slot()
-        try:
+
+        def write():
             if slot is None or not self.state.placed_landmarks():
                 raise ValueError("no landmarks placed; nothing to export")
             self.backend.write_landmarks(path, slot.surface, self.state.document)
-        except (MesherError, ValueError, OSError) as exc:
-            self._error("Export landmarks failed", exc)
-            return False
-        except InternalError as exc:
-            self._bug("Export landmarks", exc)
+
+        if not self._attempt("Export landmarks", write, (MesherError, ValueError, OSError))[0]:
             return False
         self.state.status = f"wrote {Path(path).name}"
         self.view.sync(self.state)

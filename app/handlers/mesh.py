@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mesher.errors import InternalError, MesherError
+from mesher.errors import MesherError
 
 from ..state import Job
 from .base import HandlerBase
@@ -164,13 +164,7 @@ class MeshHandlers(HandlerBase):
         if self.state.mesh_result is None:
             self._error("Export", ValueError("no mesh yet; press Generate mesh first"))
             return False
-        try:
-            self.backend.export(self.state.mesh_result.mesh, path, fmt, sets)
-        except MesherError as exc:
-            self._error("Export failed", exc)
-            return False
-        except InternalError as exc:
-            self._bug("Export", exc)
+        if not self._attempt("Export", lambda: self.backend.export(self.state.mesh_result.mesh, path, fmt, sets))[0]:
             return False
         self.state.status = f"exported {Path(path).name}"
         self.view.sync(self.state)

@@ -8,7 +8,7 @@ import json
 import os
 from pathlib import Path
 
-from mesher.errors import InternalError, MesherError
+from mesher.errors import MesherError
 
 from ..state import SurfaceSlot, write_json_atomic
 from .base import HandlerBase
@@ -19,14 +19,9 @@ class SessionHandlers(HandlerBase):
 
     def save_session(self, path) -> bool:
         """Write the session file (``mesher.session`` format); the title loses its *."""
-        try:
-            surfaces = {role: slot.surface for role, slot in self.state.surfaces.items()}
-            self.backend.save_session(path, self.state.document, surfaces)
-        except (MesherError, OSError) as exc:
-            self._error("Save session failed", exc)
-            return False
-        except InternalError as exc:
-            self._bug("Save session", exc)
+        surfaces = {role: slot.surface for role, slot in self.state.surfaces.items()}
+        if not self._attempt("Save session", lambda: self.backend.save_session(path, self.state.document, surfaces),
+                             (MesherError, OSError))[0]:
             return False
         self.state.mark_saved(path)
         self.clear_autosave()
@@ -35,14 +30,8 @@ class SessionHandlers(HandlerBase):
         return True
 
     def _load(self, path, title: str):
-        try:
-            return self.backend.load_session(path)
-        except (MesherError, OSError) as exc:
-            self._error(title, exc)
-            return None
-        except InternalError as exc:
-            self._bug(title.removesuffix(" failed"), exc)
-            return None
+        return self._attempt(title.removesuffix(" failed"), lambda: self.backend.load_session(path),
+                             (MesherError, OSError), failed=title)[1]
 
     def _show_loaded(self, document, surfaces) -> None:
         state = self.state
