@@ -91,14 +91,6 @@ class MeshReport(Mapping):
         """``{reason: mm^2}`` of the areas left out (:func:`left_out`)."""
         return left_out(self.areas_mm2)
 
-    def with_seconds(self, before: dict | None = None, after: dict | None = None) -> "MeshReport":
-        """The report with more stages timed (e.g. ``load`` before, ``export`` after)."""
-        return dataclasses.replace(self, seconds={**(before or {}), **self.seconds, **(after or {})})
-
-    def with_details(self, **details) -> "MeshReport":
-        """The report with more problem-specific sections."""
-        return dataclasses.replace(self, details={**self.details, **details})
-
     # Mapping: the report reads like its dict form.
     def __getitem__(self, key):
         return self.as_dict()[key]

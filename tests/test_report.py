@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import pytest
@@ -57,8 +58,7 @@ def test_one_printer_for_every_problem(reports):
 
 
 def test_the_gui_shows_areas_left_out_and_warnings(reports):
-    report = reports["cfd"].with_details()
-    report = MeshReport(**{**{f: getattr(report, f) for f in report.__dataclass_fields__}, "warnings": ("x" * 100,)})
+    report = dataclasses.replace(reports["cfd"], warnings=("x" * 100,))
     lines = mesh_report_lines(report, width=60)
     assert lines[-1].startswith("warning: x") and lines[-1].endswith("...") and len(lines[-1]) == 60
     if report.left_out_mm2():
@@ -67,4 +67,4 @@ def test_the_gui_shows_areas_left_out_and_warnings(reports):
 
 def test_details_may_not_hide_a_field(reports):
     with pytest.raises(ValueError, match="clash"):
-        reports["cfd"].with_details(counts={}).as_dict()
+        dataclasses.replace(reports["cfd"], details={"counts": {}}).as_dict()
