@@ -16,7 +16,7 @@ from typing import Callable
 
 from .errors import ParameterError
 from .landmarks import LandmarkSet
-from .settings import TISSUE_SURFACE_NAMES, MeshSettings, TissueSettings
+from .settings import TISSUE_SURFACE_NAMES, TissueSettings
 from .surface import Surface
 from .virtual import VirtualSurface, virtual_surface
 
@@ -91,8 +91,6 @@ def mesh_tissue(face: Surface, landmarks: LandmarkSet, settings: TissueSettings 
         At least three landmarks on ``face`` with depths (mm).
     settings : TissueSettings, optional
         Default :class:`~mesher.settings.TissueSettings` (1 mm layer spacing).
-        A plain MeshSettings is taken as the TissueSettings with its fields
-        (the surface names are always ``("bone", "skin")``).
     method, offset : str, optional
         Override ``settings.method`` and ``settings.offset``.
     progress, cancel : callable, optional
@@ -106,10 +104,7 @@ def mesh_tissue(face: Surface, landmarks: LandmarkSet, settings: TissueSettings 
 
     settings = TissueSettings() if settings is None else settings
     if not isinstance(settings, TissueSettings):
-        if not isinstance(settings, MeshSettings):
-            raise ParameterError(f"settings {type(settings).__name__}; expected TissueSettings")
-        fields = {f.name: getattr(settings, f.name) for f in dataclasses.fields(MeshSettings)}
-        settings = TissueSettings(**{**fields, "surface_names": TISSUE_SURFACE_NAMES})
+        raise ParameterError(f"settings {type(settings).__name__}; expected TissueSettings")
     changes = {k: v for k, v in (("method", method), ("offset", offset)) if v is not None}
     if changes:
         settings = settings.replace(**changes)
