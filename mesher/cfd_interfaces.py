@@ -147,7 +147,7 @@ def interface_heights(xy, local_tri, z_head, walls: Walls, z_ext, settings: CfdS
     heights[:, -1], anchored[:, -1] = z_ext, True
     heights[:, 1:-1:2] = walls.bottom
     heights[:, 2:-1:2] = walls.top
-    anchored[:, 1:-1:2] = walls.present & ~walls.contact
+    anchored[:, 1:-1:2] = walls.present & ~walls.contact & ~walls.joined
     anchored[:, 2:-1:2] = walls.present
     # Fill, for each wall slot, its inner side's height above the head and its
     # thickness (both positive, so the blend keeps them positive); far away

@@ -69,6 +69,12 @@ class Footprint:
         grid[self.node_ij[nodes, 0], self.node_ij[nodes, 1]] = nodes
         return grid
 
+    def on_border(self) -> np.ndarray:
+        """(p,) bool: nodes on the border of Segment K."""
+        ij = self.node_ij
+        nx, ny = self.lattice.shape
+        return (ij[:, 0] == 0) | (ij[:, 1] == 0) | (ij[:, 0] == nx - 1) | (ij[:, 1] == ny - 1)
+
     def triangle_areas(self) -> np.ndarray:
         """(t,) float64 triangle areas (mm^2), computed once (read-only)."""
         return self._triangle_areas

@@ -250,6 +250,6 @@ def _build_columns(footprint, columns, active, rule, smoothing, settings, previo
         return built
     name1, name2 = settings.surface_names
     names = {"bottom": name1, "top": name2, "lateral": "lateral"}
-    cells = extrude_cells(layout, None, lambda sets, _: {names[k]: sets[k] for k in ("bottom", "top", "lateral")},
+    cells = extrude_cells(layout, None, lambda sets, _topology, _zones: {names[k]: sets[k] for k in ("bottom", "top", "lateral")},
                           {names[k]: kind for k, kind in _KINDS.items()})
     return replace(built, cells=cells)

@@ -203,6 +203,11 @@ def summary_lines(report, output: str | None = None, fmt: str | None = None) -> 
     if len(r.get("zone_volume_mm3", {})) > 1:
         zones = ", ".join(f"{k} {v:,}" for k, v in c.get("zone_cells", {}).items())
         lines.append(f"zones: {zones}" + (f"; respirator columns {c['respirator_columns']}" if "respirator_columns" in c else ""))
+    if "openings_mm2" in r:
+        zones = r.get("zone_volume_mm3", {})
+        caps = ", ".join(f"{name} {area:.0f} mm^2" for name, area in r["openings_mm2"].items())
+        lines.append(f"sealed deadspace {zones.get('deadspace', 0.0) / 1000:.1f} cm^3"
+                     + (f"; openings capped: {caps}" if caps else ""))
     limit = r.get("respirator_slope_limit")
     if limit and limit["columns_lowered"]:
         lines.append(f"respirator lowered by up to {limit['max_lowered_mm']:.2f} mm along z "

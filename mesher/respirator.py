@@ -20,8 +20,12 @@ columns: wall ``k`` of a column runs from ``bottom[:, k]`` (inner side) to
   interfaces stay continuous. With more walls than slots, the lowest walls are
   merged into the lowest slot (air never passes through medium), and the
   columns are counted.
-* **Walls that touch.** Two walls with less than ``min_gap_mm`` of air between
-  them (where the lip joins the cup at the rim) are one wall.
+* **Walls that touch.** Where two walls have less than ``min_gap_mm`` of air
+  between them (where the lip joins the cup), both keep their slots and the
+  upper one is *joined*: it starts at the lower one's outer side, and the air
+  slot between them is medium. So the air above the lip ends where the lip
+  meets the cup, on every column: no slot passes from above the lip to below
+  it through the junction.
 * **Contact.** Where the skin lies inside a wall (the lip pressed into the
   head), the wall starts at the skin: ``bottom`` is the head height and
   ``contact`` is set. A wall whose inner side is less than ``min_gap_mm``
@@ -69,6 +73,9 @@ class Walls:
         self-intersecting shell); they have no walls.
     widened : (c, w) bool
         Walls thinner than ``min_wall_mm`` that were widened.
+    joined : (c, w) bool
+        The wall starts at the outer side of the wall in the slot below (less
+        than ``min_gap_mm`` of air between them); ``bottom`` is that height.
     """
 
     bottom: np.ndarray
@@ -79,6 +86,7 @@ class Walls:
     merged: np.ndarray
     malformed: np.ndarray
     widened: np.ndarray
+    joined: np.ndarray
 
     @property
     def n_slots(self) -> int:
@@ -89,6 +97,7 @@ class Walls:
         return {
             "with_respirator": int(self.present.any(axis=1).sum()),
             "contact": int((self.contact & self.present).any(axis=1).sum()),
+            "walls_joined": int(self.joined.any(axis=1).sum()),
             "walls_merged": int(self.merged.sum()),
             "malformed": int(self.malformed.sum()),
             "walls_widened": int(self.widened.sum()),
@@ -107,17 +116,19 @@ def _walls_from_pairs(bottom_k, top_k, contact_k, z_head, max_walls, min_gap_mm,
     top = top_k.copy()
     contact = contact_k.copy()
     present = ~np.isnan(bottom)
-    # Join walls separated by too thin an air gap (loop over wall ranks, not cells).
+    # Walls separated by too thin an air gap are joined: the upper one starts
+    # at the lower one's outer side (a loop over wall ranks, not cells).
+    joined = np.zeros_like(present)
     for k in range(1, k_max):
-        join = present[:, k] & present[:, k - 1] & (bottom[:, k] - top[:, k - 1] < min_gap_mm)
-        bottom[join, k] = bottom[join, k - 1]
-        contact[join, k] = contact[join, k - 1]
-        present[join, k - 1] = False
+        joined[:, k] = present[:, k] & present[:, k - 1] & (bottom[:, k] - top[:, k - 1] < min_gap_mm)
+        bottom[joined[:, k], k] = top[joined[:, k], k - 1]
     # Buried walls (outer side hardly above the skin) are left out; inner sides
     # too near the skin start at the skin.
     buried = present & (top - z_head[:, None] < min_gap_mm + min_wall_mm)
     present &= ~buried
-    near = present & (bottom - z_head[:, None] < min_gap_mm)
+    joined[:, 1:] &= present[:, :-1]
+    joined &= present
+    near = present & ~joined & (bottom - z_head[:, None] < min_gap_mm)
     contact = (contact | near) & present
     bottom = np.where(contact, z_head[:, None], bottom)
     # Compact the walls of each column to the top (stable: keeps their order).
@@ -125,6 +136,7 @@ def _walls_from_pairs(bottom_k, top_k, contact_k, z_head, max_walls, min_gap_mm,
     bottom = np.take_along_axis(bottom, order, axis=1)
     top = np.take_along_axis(top, order, axis=1)
     contact = np.take_along_axis(contact, order, axis=1)
+    joined = np.take_along_axis(joined, order, axis=1)
     present = np.take_along_axis(present, order, axis=1)
     n_walls = present.sum(axis=1)
     if k_max < max_walls:
@@ -132,6 +144,7 @@ def _walls_from_pairs(bottom_k, top_k, contact_k, z_head, max_walls, min_gap_mm,
         bottom = np.pad(bottom, ((0, 0), (pad, 0)), constant_values=np.nan)
         top = np.pad(top, ((0, 0), (pad, 0)), constant_values=np.nan)
         contact = np.pad(contact, ((0, 0), (pad, 0)))
+        joined = np.pad(joined, ((0, 0), (pad, 0)))
         present = np.pad(present, ((0, 0), (pad, 0)))
     merged = n_walls > max_walls
     w = max_walls
@@ -142,19 +155,26 @@ def _walls_from_pairs(bottom_k, top_k, contact_k, z_head, max_walls, min_gap_mm,
         first_kept = bottom.shape[1] - w
         bottom[rows, first_kept] = bottom[rows, lowest[rows]]
         contact[rows, first_kept] = contact[rows, lowest[rows]]
+        joined[rows, first_kept] = False
     bottom, top = bottom[:, -w:].copy(), top[:, -w:].copy()
-    contact, present = contact[:, -w:].copy(), present[:, -w:].copy()
+    contact, present, joined = contact[:, -w:].copy(), present[:, -w:].copy(), joined[:, -w:].copy()
     # Widen thin walls about their middle (the shell's closing edges).
     thickness = top - bottom
     widened = present & (thickness < min_wall_mm)
     middle = 0.5 * (top + bottom)
     lo = np.maximum(middle - 0.5 * min_wall_mm, z_head[:, None])
+    lo = np.where(joined, bottom, lo)
     bottom = np.where(widened, lo, bottom)
     top = np.where(widened, lo + min_wall_mm, top)
+    for k in range(1, w):  # a joined wall starts where the (maybe widened) wall below ends
+        rows = joined[:, k]
+        bottom[rows, k] = top[rows, k - 1]
+        top[rows, k] = np.maximum(top[rows, k], bottom[rows, k] + min_wall_mm)
     bottom[~present] = np.nan
     top[~present] = np.nan
     contact &= present
-    return Walls(bottom, top, present, contact, n_walls.astype(np.int64), merged, malformed, widened)
+    joined &= present
+    return Walls(bottom, top, present, contact, n_walls.astype(np.int64), merged, malformed, widened, joined)
 
 
 def _above_head(hits: RayHits, z_head: np.ndarray):

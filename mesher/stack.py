@@ -38,15 +38,20 @@ its two interfaces are *virtual*:
    the last takes what is left; if too little is left, the others shrink in
    proportion. No interval is ever flat or inverted.
 4. **Zones.** A wall slot is medium where the wall is present at all three
-   corners of the base triangle (the medium ends where the shell closes); a slot of air is *deadspace* if some wall
-   above it in the column is present and *outside* otherwise. At contact (a
-   wall that starts in or at the skin) the gap slot below the wall is medium
-   too: the medium touches the skin there, and zone I has no cells. So the
-   zones below and above a missing wall join (air on air), and the virtual
-   interfaces are plain interior faces.
+   corners of the base triangle (the medium ends where the shell closes). The
+   air slot below a wall is medium too where the wall starts at the skin
+   (contact) or at the wall below (joined) at two corners or three: zone I
+   has no cells there. The air is split by connectivity (:mod:`mesher.sealed`):
+   *deadspace* is the air the respirator seals against the head, with caps
+   over its openings (``opening_N``, a valve port) and no air passing
+   sideways where the shell meets the skin or reaches into a side face
+   between two columns; the rest is *outside*. A respirator that seals
+   nothing (floating above the skin) leaves the deadspace empty, with a
+   warning.
 5. **Interfaces.** Faces between medium and air are interior face sets of
    kind ``"interface"``: ``respirator_inner`` (air below), ``respirator_outer``
-   (air above) and ``respirator_edge`` (side faces where a wall ends).
+   (air above) and ``respirator_edge`` (side faces where a wall ends); each
+   cap between the deadspace and the outside is ``opening_N`` (0 the largest).
 6. **Smoothing** (Taubin, along z, lateral neighbours only so the graded
    layers stay graded) keeps every interface level fixed, real or virtual;
    only the levels inside the slots move. It is off by default: inside thin
@@ -76,6 +81,7 @@ from .layout import ColumnLayout
 from .project import RayHits, cast_z_rays
 from .report import stack_report
 from .respirator import Walls, offset_walls, shell_walls
+from .sealed import EdgeSamples, opening_triangles, sample_edges, sealed_air
 from .settings import CfdSettings
 from .stack_core import StackCells, assemble, columns_over, dual_areas, extrude_cells, front_end, triangle_slopes
 from .stages import StageClock
@@ -208,10 +214,18 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
     # columns of the cells they reject (see mesher.repair).
     limits = settings.repair_limits()
     walls = anchors.walls
+    openings = opening_triangles(tri, walls.present[:, -1][tri].all(axis=1), footprint.on_border(),
+                                 footprint.triangle_areas())
+    near = np.zeros(footprint.n_nodes, dtype=bool)
+    near[tri[walls.present.any(axis=1)[tri].any(axis=1)]] = True
+    seals = sample_edges(footprint, near, (front.local_points[0], head.triangles),
+                         (front.local_points[1], respirator.triangles), front.outward[1] if front.closed[1] else 0,
+                         settings.min_gap_mm)
+    stage("seal", 0.4)
     assembled = assemble(
         frame, footprint, tri_ok & ~steep, settings,
         lambda act, previous, with_cells: _build(footprint, act, anchors.z_head, walls, anchors.z_ext, anchors.rule,
-                                                 settings, previous, with_cells),
+                                                 settings, openings, seals, previous, with_cells),
         limits, settings.zone_names,
         lambda: (f"no columns to mesh: {head.source or head.name} is not under Segment K {bounds.tolist()} "
                  f"(or is steeper than slope {settings.max_slope} or folded everywhere)"),
@@ -255,6 +269,13 @@ def _report(front, surfaces, settings: CfdSettings, assembled, anchors, steep, l
         "rejected_under_respirator": float(tri_area[rejected & resp_tri].sum()),
         "small_pieces": float(tri_area[assembled.dropped_small].sum()),
     }
+    openings = {name: float(tri_area[mesh.cell_column[rows[:, 0]]].sum())
+                for name, rows in mesh.face_sets.items() if name.startswith(OPENING_NAME.format(""))}
+    sealed_cells = int((mesh.cell_zone == DEADSPACE).sum())
+    if sealed_cells == 0 and walls.present.any():
+        warnings = list(warnings) + [
+            f"{respirator.source or respirator.name} seals no air against {head.source or head.name} at this grid "
+            "(its rim does not meet the skin all round): the deadspace zone is empty, all air is outside"]
     return stack_report(
         "cfd", tuple(s for s in (head, respirator, exterior) if s is not None), settings.as_dict(), front,
         assembled, limits, left_out, built.smooth_info, seconds, warnings,
@@ -266,6 +287,7 @@ def _report(front, surfaces, settings: CfdSettings, assembled, anchors, steep, l
         },
         details={
             "segment_k_mm": bounds.tolist(),
+            "openings_mm2": openings,
             "exterior_z_mm": built.exterior_summary,
             "respirator_slope_limit": {
                 "max_wall_slope": settings.max_wall_slope,
@@ -352,7 +374,7 @@ def _pad_slots(walls: Walls, n_slots: int) -> Walls:
 
     return replace(walls, bottom=left(walls.bottom, np.nan), top=left(walls.top, np.nan),
                    present=left(walls.present, False), contact=left(walls.contact, False),
-                   widened=left(walls.widened, False))
+                   widened=left(walls.widened, False), joined=left(walls.joined, False))
 
 
 def _first_above(hits: RayHits, floor: np.ndarray) -> np.ndarray:
@@ -385,21 +407,20 @@ class _Built:
     cells: StackCells | None = None
 
 
-def _zone_table(local_tri, walls: Walls) -> np.ndarray:
-    """(t, 2W + 1) int32: zone of each slot of each base triangle (module docstring, rule 4)."""
+def _medium_table(local_tri, walls: Walls) -> np.ndarray:
+    """(t, 2W + 1) bool: the slots of each base triangle that are medium (module docstring, rule 4).
+
+    A wall slot is medium where the wall is present at all three corners.
+    The air slot below it is medium too where the wall starts at the skin
+    (contact) or at the wall below (joined) at two corners or three: a seal
+    or junction line one node wide still parts the air on its two sides.
+    """
     w = walls.n_slots
     present = walls.present[local_tri].all(axis=1)  # (t, w)
-    contact = (walls.contact & walls.present)[local_tri].all(axis=1)
-    n_slots = 2 * w + 1
-    table = np.full((len(local_tri), n_slots), OUTSIDE, dtype=np.int32)
-    # Air below a present wall is deadspace: any wall at this slot or above.
-    wall_at_or_above = np.flip(np.logical_or.accumulate(np.flip(present, axis=1), axis=1), axis=1)  # (t, w)
-    above = np.zeros_like(present)
-    above[:, :-1] = wall_at_or_above[:, 1:]  # some wall strictly above slot k
-    for k in range(w):
-        table[:, 2 * k] = np.where(wall_at_or_above[:, k], DEADSPACE, OUTSIDE)
-        table[:, 2 * k + 1] = np.where(present[:, k], MEDIUM, np.where(above[:, k], DEADSPACE, OUTSIDE))
-        table[contact[:, k] & present[:, k], 2 * k] = MEDIUM
+    starts_below = (walls.present & (walls.contact | walls.joined))[local_tri].sum(axis=1) >= 2
+    table = np.zeros((len(local_tri), 2 * w + 1), dtype=bool)
+    table[:, 1:-1:2] = present
+    table[:, 0:-1:2] = starts_below & present
     return table
 
 
@@ -407,10 +428,19 @@ def _zone_table(local_tri, walls: Walls) -> np.ndarray:
 _KINDS = {"headform": "wall", "exterior": "patch", "lateral": "patch", "cut": "wall",
           "respirator_inner": "interface", "respirator_outer": "interface", "respirator_edge": "interface"}
 
+#: Name of the cap over opening ``i`` of the respirator (a valve port).
+OPENING_NAME = "opening_{}"
+
 
 def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all, rule: str,
-           settings: CfdSettings, previous: _Built | None = None, with_cells: bool = True) -> _Built:
+           settings: CfdSettings, openings: np.ndarray, seals: EdgeSamples, previous: _Built | None = None,
+           with_cells: bool = True) -> _Built:
     """Interfaces, levels and (``with_cells``) wedges, zones and face sets over the active base triangles.
+
+    ``openings`` (t,) int64 labels the base triangles under each cap
+    (:func:`mesher.sealed.opening_triangles`, -1 elsewhere); ``seals`` are
+    the rays along the base edges that tell which side faces no air crosses
+    (:func:`mesher.sealed.sample_edges`).
 
     With ``previous`` (a layout over a superset, during repair) its column
     heights are kept: the blends and fits are not redone, so the cells that
@@ -418,7 +448,8 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
     """
     columns, xy, local_tri = columns_over(footprint, active)
     walls = Walls(*(getattr(walls_all, name)[columns] for name in
-                    ("bottom", "top", "present", "contact", "n_walls", "merged", "malformed", "widened")))
+                    ("bottom", "top", "present", "contact", "n_walls", "merged", "malformed", "widened",
+                     "joined")))
     if previous is not None:
         rows = previous.layout.rows_of(columns)
         interfaces, anchored, levels = previous.interfaces[rows], previous.anchored[rows], previous.layout.levels[rows]
@@ -433,32 +464,70 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
     if not with_cells:
         return built
     n_layers = layout.n_layers
-    table = _zone_table(local_tri, walls)
     slot_of_layer = np.repeat(np.arange(len(slot_layers)), slot_layers)
-    cell_zone = table[:, slot_of_layer].ravel().astype(np.int32)
+    medium = _medium_table(local_tri, walls)[:, slot_of_layer].ravel()
+    # Caps: the top face of the gap slot's last layer under the topmost wall, over each opening.
+    opening = openings[np.flatnonzero(active)]
+    cap_tri = np.flatnonzero(opening >= 0)
+    cap_cells = cap_tri * n_layers + int(interface_levels[-3]) - 1
+    under_respirator = walls.present[local_tri].any(axis=(1, 2))
+    outer_side = {}
 
-    def face_sets(extruded_sets, topology):
+    def cell_zone(extruded_sets, topology):
+        lateral = extruded_sets["lateral"]
+        outer_side["hole"] = _hole_side(footprint, active, local_tri, lateral[:, 0] // n_layers, lateral[:, 1])
+        # The outside is what the exterior or the domain's outer sides reach,
+        # except sides under the respirator: there the domain is cut through
+        # sealed air (the head folds away under the chin), not open to the outside.
+        sides = lateral[~outer_side["hole"], 0]
+        sides = sides[~under_respirator[sides // n_layers]]
+        seeds = np.concatenate([extruded_sets["top"][:, 0], sides]).astype(np.int64)
+        # Side faces on seal edges: the two columns of a quad face, as footprint nodes.
+        quad_columns = columns[topology.quad_nodes[:, :2].astype(np.int64) // (n_layers + 1)]
+        keys = quad_columns.min(axis=1) * np.int64(footprint.n_nodes) + quad_columns.max(axis=1)
+        seal_keys = seals.seal_keys()
+        at = np.minimum(np.searchsorted(seal_keys, keys), max(len(seal_keys) - 1, 0))
+        blocked = (seal_keys[at] == keys) if len(seal_keys) else np.zeros(len(keys), dtype=bool)
+        # The face's bottom and top at its two columns (smaller footprint node first).
+        z = layout.levels.ravel()[topology.quad_nodes.astype(np.int64)]  # (q, 4)
+        node_of = columns[topology.quad_nodes.astype(np.int64) // (n_layers + 1)]
+        first = node_of == quad_columns.min(axis=1, keepdims=True)
+        big = np.float64(1e30)
+        z_low = np.column_stack([np.where(first, z, big).min(axis=1), np.where(~first, z, big).min(axis=1)])
+        z_high = np.column_stack([np.where(first, z, -big).max(axis=1), np.where(~first, z, -big).max(axis=1)])
+        blocked |= seals.crossed(keys, z_low, z_high)
+        sealed = sealed_air(topology, ~medium, seeds, cap_cells, blocked)
+        return np.where(medium, MEDIUM, np.where(sealed, DEADSPACE, OUTSIDE)).astype(np.int32)
+
+    def face_sets(extruded_sets, topology, zones):
         sets = {"headform": extruded_sets["bottom"], "exterior": extruded_sets["top"]}
         lateral = extruded_sets["lateral"]
-        on_hole = _hole_side(footprint, active, local_tri, lateral[:, 0] // n_layers, lateral[:, 1])
+        on_hole = outer_side["hole"]
         sets["lateral"] = lateral[~on_hole]
         sets["cut"] = lateral[on_hole]
         # Level faces between layer k and k + 1 of one triangle: medium on one side, air on the other.
-        below = cell_zone.reshape(-1, n_layers)[:, :-1]
-        above = cell_zone.reshape(-1, n_layers)[:, 1:]
-        t_idx, k_idx = np.nonzero((below != MEDIUM) & (above == MEDIUM))
+        is_medium = zones == MEDIUM
+        below = is_medium.reshape(-1, n_layers)[:, :-1]
+        above = is_medium.reshape(-1, n_layers)[:, 1:]
+        t_idx, k_idx = np.nonzero(~below & above)
         sets["respirator_inner"] = np.column_stack([t_idx * n_layers + k_idx, np.ones(len(t_idx), np.int64)])
-        t_idx, k_idx = np.nonzero((below == MEDIUM) & (above != MEDIUM))
+        t_idx, k_idx = np.nonzero(below & ~above)
         sets["respirator_outer"] = np.column_stack([t_idx * n_layers + k_idx, np.ones(len(t_idx), np.int64)])
         own, nei = topology.quad_owner, topology.quad_neighbour
         inner = nei >= 0
-        zo = cell_zone[own]
-        zn = np.where(inner, cell_zone[np.maximum(nei, 0)], -1)
-        edge = inner & ((zo == MEDIUM) != (zn == MEDIUM))
+        zo = is_medium[own]
+        zn = np.where(inner, is_medium[np.maximum(nei, 0)], False)
+        edge = inner & (zo != zn)
         sets["respirator_edge"] = np.column_stack([own[edge], topology.quad_owner_face[edge]]).astype(np.int64)
+        # A cap is an interface where it parts the sealed air from the outside.
+        parts = (zones[cap_cells] == DEADSPACE) & (zones[cap_cells + 1] == OUTSIDE)
+        for number in np.unique(opening[cap_tri[parts]]):
+            cells = cap_cells[parts & (opening[cap_tri] == number)]
+            sets[OPENING_NAME.format(int(number))] = np.column_stack([cells, np.ones(len(cells), np.int64)])
         return {k: v for k, v in sets.items() if len(v)}
 
-    return replace(built, cells=extrude_cells(layout, cell_zone, face_sets, _KINDS))
+    kinds = {**_KINDS, **{OPENING_NAME.format(int(i)): "interface" for i in np.unique(opening[opening >= 0])}}
+    return replace(built, cells=extrude_cells(layout, cell_zone, face_sets, kinds))
 
 
 def _hole_side(footprint: Footprint, active, local_tri, local_cell_tri, local_face) -> np.ndarray:
@@ -473,9 +542,7 @@ def _hole_side(footprint: Footprint, active, local_tri, local_cell_tri, local_fa
     if len(inactive) == 0 or len(local_face) == 0:
         return np.zeros(len(local_face), dtype=bool)
     labels = triangle_components(tri[inactive], n_nodes)
-    ij = footprint.node_ij
-    nx, ny = footprint.lattice.shape
-    on_border = (ij[:, 0] == 0) | (ij[:, 1] == 0) | (ij[:, 0] == nx - 1) | (ij[:, 1] == ny - 1)
+    on_border = footprint.on_border()
     touches = np.zeros(labels.max() + 1, dtype=bool)
     np.logical_or.at(touches, labels, on_border[tri[inactive]].any(axis=1))
     hole_tri = np.zeros(len(tri), dtype=bool)

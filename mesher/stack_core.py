@@ -238,25 +238,31 @@ class StackCells:
     topology: object
 
 
-def extrude_cells(layout: ColumnLayout, cell_zone: np.ndarray | None, face_sets: Callable[[dict, object], dict],
+def extrude_cells(layout: ColumnLayout, cell_zone, face_sets: Callable[[dict, object, np.ndarray], dict],
                   face_set_kinds: dict) -> StackCells:
     """Wedges of a layout with the problem's zones and face sets.
 
     Parameters
     ----------
     layout : ColumnLayout
-    cell_zone : (a * n,) int32, optional
-        Zone of each cell in extrusion order; None: one zone.
+    cell_zone : (a * n,) int32, callable or None
+        Zone of each cell in extrusion order; or ``cell_zone(extruded_face_sets,
+        topology) -> (a * n,) int32`` for zones found by connectivity; None: one zone.
     face_sets : callable
-        ``face_sets(extruded_face_sets, topology) -> {name: rows}``: the
+        ``face_sets(extruded_face_sets, topology, cell_zone) -> {name: rows}``: the
         problem's face sets from the extrusion's ``bottom``, ``top`` and ``lateral``.
     face_set_kinds : dict of str to str
         Kind of every name ``face_sets`` can give.
     """
     extruded = layout.extrude()
     topology = layout.face_topology(extruded.wedges)
-    zones = np.zeros(len(extruded.wedges), dtype=np.int32) if cell_zone is None else cell_zone
-    sets = face_sets(extruded.face_sets, topology)
+    if cell_zone is None:
+        zones = np.zeros(len(extruded.wedges), dtype=np.int32)
+    elif callable(cell_zone):
+        zones = cell_zone(extruded.face_sets, topology)
+    else:
+        zones = cell_zone
+    sets = face_sets(extruded.face_sets, topology, zones)
     return StackCells(extruded.points, extruded.wedges, zones, extruded.cell_layer, extruded.cell_column, sets,
                       {name: face_set_kinds[name] for name in sets}, topology)
 

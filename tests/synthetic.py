@@ -91,6 +91,64 @@ def closed_box_surface(lo=(0.0, 0.0, 0.0), hi=(10.0, 10.0, 10.0), name="box") ->
     return Surface(corners, triangles, name=name)
 
 
+def _ring(inner: float, outer: float, z: float) -> list:
+    """Triangles (as corner triples) of the flat ring between two centred squares at height z."""
+    def corner(h, k):
+        return [(-h, -h, z), (h, -h, z), (h, h, z), (-h, h, z)][k % 4]
+
+    out = []
+    for k in range(4):
+        a, b = corner(inner, k), corner(inner, k + 1)
+        c, d = corner(outer, k + 1), corner(outer, k)
+        out += [(a, b, c), (a, c, d)]
+    return out
+
+
+def _square_walls(half: float, z0: float, z1: float) -> list:
+    """Triangles of the four vertical sides of a centred square prism from z0 to z1."""
+    corners = [(-half, -half), (half, -half), (half, half), (-half, half)]
+    out = []
+    for k in range(4):
+        (x0, y0), (x1, y1) = corners[k], corners[(k + 1) % 4]
+        out += [((x0, y0, z0), (x1, y1, z0), (x1, y1, z1)), ((x0, y0, z0), (x1, y1, z1), (x0, y0, z1))]
+    return out
+
+
+def cup_surface(outer=20.3, wall=3.0, bottom=-1.0, ceiling=10.3, port=5.3, name="cup") -> Surface:
+    """A square cup with wall thickness over z = 0, open below, with a square port in its top.
+
+    A closed shell (the material's outside, normals pointing out of it): outer
+    sides at ``|x|, |y| = outer`` from ``bottom`` to ``ceiling + wall``, inner
+    sides at ``outer - wall`` up to the ceiling, the rim ring at ``bottom``
+    (below z = 0: pressed into a head at z = 0), the top ring and the ceiling
+    ring around the port (half width ``port``) and the port's four sides. The
+    air it seals on the plane z = 0 is the inner box, ``(2 (outer - wall))^2 *
+    ceiling``, and its port is a ``2 port`` square (the default sizes keep
+    every wall off a 1 mm lattice).
+    """
+    inner, top = outer - wall, ceiling + wall
+    parts = [
+        (_square_walls(outer, bottom, top), "out"),
+        (_square_walls(inner, bottom, ceiling), "in"),
+        (_square_walls(port, ceiling, top), "in"),
+        (_ring(inner, outer, bottom), (0, 0, -1)),
+        (_ring(port, outer, top), (0, 0, 1)),
+        (_ring(port, inner, ceiling), (0, 0, -1)),
+    ]
+    corners = []
+    for triangles, facing in parts:
+        for tri in triangles:
+            p = np.array(tri, dtype=float)
+            normal = np.cross(p[1] - p[0], p[2] - p[0])
+            centre = p.mean(axis=0)
+            want = np.asarray(facing, float) if not isinstance(facing, str) else (
+                np.array([centre[0], centre[1], 0.0]) * (1 if facing == "out" else -1))
+            corners.append(p if normal @ want > 0 else p[[0, 2, 1]])
+    corners = np.array(corners).reshape(-1, 3)
+    points, index = np.unique(np.round(corners, 9), axis=0, return_inverse=True)
+    return Surface(points, index.reshape(-1, 3).astype(np.int64), name=name)
+
+
 def block_wedge_mesh(nx=2, ny=2, nz=2, size=(2.0, 2.0, 2.0), origin=(0.0, 0.0, 0.0)) -> VolumeMesh:
     """A box of wedges: an ``nx`` x ``ny`` triangle grid extruded in ``nz`` layers.
 

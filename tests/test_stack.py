@@ -55,7 +55,8 @@ def _hits(rows):
 def test_shell_walls_lip_and_cup_contact_and_merge():
     # Column 0: one wall 10..12. Column 1: lip 3..4 and cup 10..12 (walls from the top).
     # Column 2: the skin (z=5) inside the lip 3..6: contact, wall starts at the skin.
-    # Column 3: walls 10..12 and 12.2..14 touch (gap 0.2 < 0.5): one wall 10..14.
+    # Column 3: walls 10..12 and 12.2..14 touch (gap 0.2 < 0.5): both kept, the upper
+    # joined to the lower (it starts at 12, no air between).
     # Column 4: three walls into two slots: the lowest two merge.
     hits = _hits([
         (0, 10, -1), (0, 12, 1),
@@ -66,8 +67,10 @@ def test_shell_walls_lip_and_cup_contact_and_merge():
     ])
     z_head = np.array([0.0, 0.0, 5.0, 0.0, 0.0])
     w = shell_walls(hits, z_head, outward=1, max_walls=2, min_gap_mm=0.5, min_wall_mm=0.3)
-    np.testing.assert_array_equal(w.present, [[False, True], [True, True], [True, True], [False, True], [True, True]])
-    np.testing.assert_allclose(w.bottom[:, 1], [10, 10, 10, 10, 10])
+    np.testing.assert_array_equal(w.present, [[False, True], [True, True], [True, True], [True, True], [True, True]])
+    np.testing.assert_allclose(w.bottom[:, 1], [10, 10, 10, 12, 10])
+    np.testing.assert_allclose([w.bottom[3, 0], w.top[3, 0]], [10, 12])
+    assert w.joined[:, 1].tolist() == [False, False, False, True, False] and not w.joined[:, 0].any()
     np.testing.assert_allclose(w.top[:, 1], [12, 12, 12, 14, 12])
     np.testing.assert_allclose(w.bottom[1:3, 0], [3, 5])
     np.testing.assert_allclose(w.top[1:3, 0], [4, 6])
@@ -126,8 +129,9 @@ def test_slab_zone_volumes_and_interfaces_exact():
     vol = mesh.cell_volumes()
     assert vol.min() > 0
     by_zone = np.bincount(mesh.cell_zone, weights=vol, minlength=3)
-    # 40 x 40 mm slab: deadspace 10 mm below it, medium 3 mm, the rest outside.
-    assert by_zone[DEADSPACE] == pytest.approx(40 * 40 * 10, rel=1e-9)
+    # 40 x 40 mm slab 10 mm above the head: it seals nothing (the air below it
+    # is open to the sides), so no deadspace; medium 3 mm, the rest outside.
+    assert by_zone[DEADSPACE] == 0
     assert by_zone[MEDIUM] == pytest.approx(40 * 40 * 3, rel=1e-9)
     z_ext = 13.0 + 27.0
     assert vol.sum() == pytest.approx(100 * 100 * z_ext, rel=1e-9)
@@ -176,7 +180,7 @@ def test_open_plate_offset_gives_the_same_medium():
     vol = result.mesh.cell_volumes()
     by_zone = np.bincount(result.mesh.cell_zone, weights=vol, minlength=3)
     assert by_zone[MEDIUM] == pytest.approx(40 * 40 * 3, rel=1e-9)
-    assert by_zone[DEADSPACE] == pytest.approx(40 * 40 * 10, rel=1e-9)
+    assert by_zone[DEADSPACE] == 0
 
 
 def test_slab_with_two_slots_keeps_lower_slot_as_air():
@@ -185,7 +189,7 @@ def test_slab_with_two_slots_keeps_lower_slot_as_air():
     mesh = result.mesh
     by_zone = np.bincount(mesh.cell_zone, weights=mesh.cell_volumes(), minlength=3)
     assert by_zone[MEDIUM] == pytest.approx(4800, rel=1e-9)
-    assert by_zone[DEADSPACE] == pytest.approx(16000, rel=1e-9)
+    assert by_zone[DEADSPACE] == 0
     assert result.report["counts"]["slot_layers"] == [5, 1, 5, 1, 12]
     assert np.diff(mesh.points[:, 2].reshape(len(result.columns), -1), axis=1).min() > 0
 
@@ -205,7 +209,8 @@ def test_slab_checkmesh_both_converters(tmp_path):
         result = checkmesh(path, converter, tmp_path / f"case_{fmt}")
         assert result.ok, result.text[-3000:]
         assert {"headform", "exterior", "lateral"} <= set(result.patches)
-        assert result.cell_zones == ["deadspace", "medium", "outside"]
+        # The slab floats: it seals no air, so the deadspace zone has no cells.
+        assert result.cell_zones == ["medium", "outside"]
         assert result.n_cells == mesh.n_cells
 
 
