@@ -482,20 +482,24 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
         sides = lateral[~outer_side["hole"], 0]
         sides = sides[~under_respirator[sides // n_layers]]
         seeds = np.concatenate([extruded_sets["top"][:, 0], sides]).astype(np.int64)
-        # Side faces on seal edges: the two columns of a quad face, as footprint nodes.
-        quad_columns = columns[topology.quad_nodes[:, :2].astype(np.int64) // (n_layers + 1)]
-        keys = quad_columns.min(axis=1) * np.int64(footprint.n_nodes) + quad_columns.max(axis=1)
+        # Side faces between two air cells, on seal edges or reaching into the
+        # shell. A side face joins levels k and k + 1 of two columns (layout
+        # rows, sorted as their footprint nodes are).
+        own, nei = topology.quad_owner.astype(np.int64), topology.quad_neighbour.astype(np.int64)
+        faces = np.flatnonzero((nei >= 0) & ~medium[own] & ~medium[np.maximum(nei, 0)])
+        nodes = topology.quad_nodes[faces].astype(np.int64)
+        rows, level = nodes // (n_layers + 1), nodes % (n_layers + 1)
+        row_a, row_b, k = rows.min(axis=1), rows.max(axis=1), level.min(axis=1)
+        keys = columns[row_a] * np.int64(footprint.n_nodes) + columns[row_b]
         seal_keys = seals.seal_keys()
         at = np.minimum(np.searchsorted(seal_keys, keys), max(len(seal_keys) - 1, 0))
-        blocked = (seal_keys[at] == keys) if len(seal_keys) else np.zeros(len(keys), dtype=bool)
-        # The face's bottom and top at its two columns (smaller footprint node first).
-        z = layout.levels.ravel()[topology.quad_nodes.astype(np.int64)]  # (q, 4)
-        node_of = columns[topology.quad_nodes.astype(np.int64) // (n_layers + 1)]
-        first = node_of == quad_columns.min(axis=1, keepdims=True)
-        big = np.float64(1e30)
-        z_low = np.column_stack([np.where(first, z, big).min(axis=1), np.where(~first, z, big).min(axis=1)])
-        z_high = np.column_stack([np.where(first, z, -big).max(axis=1), np.where(~first, z, -big).max(axis=1)])
-        blocked |= seals.crossed(keys, z_low, z_high)
+        blocked_here = (seal_keys[at] == keys) if len(seal_keys) else np.zeros(len(keys), dtype=bool)
+        levels = layout.levels
+        z_low = np.column_stack([levels[row_a, k], levels[row_b, k]])
+        z_high = np.column_stack([levels[row_a, k + 1], levels[row_b, k + 1]])
+        blocked_here |= seals.crossed(keys, z_low, z_high)
+        blocked = np.zeros(len(own), dtype=bool)
+        blocked[faces[blocked_here]] = True
         sealed = sealed_air(topology, ~medium, seeds, cap_cells, blocked)
         return np.where(medium, MEDIUM, np.where(sealed, DEADSPACE, OUTSIDE)).astype(np.int32)
 
