@@ -29,6 +29,7 @@ layered stack:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,14 +78,25 @@ def opening_triangles(triangles: np.ndarray, top_medium: np.ndarray, border_node
     return out
 
 
-def _above_count(hits, query: np.ndarray, z: np.ndarray) -> np.ndarray:
-    """(k,) int64: crossings of ``hits`` above height ``z`` on ray ``query``."""
-    if len(hits.z) == 0:
-        return np.zeros(len(query), dtype=np.int64)
-    low = min(float(hits.z.min()), float(np.min(z, initial=0.0)))
-    span = max(float(hits.z.max()), float(np.max(z, initial=0.0))) - low + 1.0
-    keys = hits.query * span + (hits.z - low)
-    return hits.starts()[1:][query] - np.searchsorted(keys, query * span + (z - low), side="right")
+class _CrossingsAbove:
+    """Counts the crossings of a :class:`~mesher.project.RayHits` above given heights.
+
+    The hits' sort keys (ray, then height) are made once; each count is one
+    ``searchsorted``.
+    """
+
+    def __init__(self, hits):
+        self.starts = hits.starts()[1:]
+        self.low = float(hits.z.min(initial=0.0)) - 1.0
+        self.high = float(hits.z.max(initial=0.0)) + 1.0
+        self.span = self.high - self.low + 1.0
+        self.keys = hits.query * self.span + (hits.z - self.low)
+
+    def __call__(self, query: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """(k,) int64: crossings on ray ``query`` above height ``z`` (mm)."""
+        # Heights beyond every hit count as just beyond them, so keys of one ray stay apart from the next.
+        z = np.clip(z, self.low, self.high)
+        return self.starts[query] - np.searchsorted(self.keys, query * self.span + (z - self.low), side="right")
 
 
 #: Heights, as shares of a side face's height, where the shell's material is looked for.
@@ -118,6 +130,10 @@ class EdgeSamples:
     touches: np.ndarray
     closed: bool
 
+    @functools.cached_property
+    def _shell_above(self) -> _CrossingsAbove:
+        return _CrossingsAbove(self.shell)
+
     def seal_keys(self) -> np.ndarray:
         """(k,) int64: sorted keys of the edges along which the shell touches the skin."""
         return self.keys[self.touches[self.query].any(axis=1)]
@@ -143,7 +159,7 @@ class EdgeSamples:
             top = (1 - t) * z_high[rows, 0] + t * z_high[rows, 1]
             for share in FACE_HEIGHTS:
                 height = bottom + share * (top - bottom)
-                inside = _above_count(self.shell, self.query[at[rows], k], height) % 2 == 1
+                inside = self._shell_above(self.query[at[rows], k], height) % 2 == 1
                 out[rows[inside]] = True
         return out
 
@@ -193,7 +209,7 @@ def sample_edges(footprint: Footprint, near: np.ndarray, head, shell, outward: i
     # crossings above it): the rim pressed into the skin.
     z_skin = z_head[shell_hits.query]
     near_skin = np.abs(shell_hits.z - z_skin) < gap_mm
-    inside_head = (_above_count(head_hits, shell_hits.query, shell_hits.z) % 2 == 1) & (shell_hits.z < z_skin)
+    inside_head = (_CrossingsAbove(head_hits)(shell_hits.query, shell_hits.z) % 2 == 1) & (shell_hits.z < z_skin)
     touches = np.zeros(m, dtype=bool)
     touches[shell_hits.query[near_skin | inside_head]] = True
     return EdgeSamples(keys, fractions, sample_query.reshape(len(keys), -1), shell_hits, touches, bool(outward))
