@@ -47,15 +47,16 @@ class MeshResult:
         The projection frame used (local +z from surface 1 to surface 2).
     footprint : Footprint
         Segment K, all of it (also the columns left out).
-    columns : Columns
-        Bounding heights and status of every footprint node.
+    columns : Columns or None
+        Bounding heights and status of every footprint node (None for the
+        sealed region, meshed on the multi-zone stack).
     """
 
     mesh: VolumeMesh
     report: dict
     frame: Frame
     footprint: Footprint
-    columns: Columns
+    columns: Columns | None
 
 
 def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = None,
@@ -64,7 +65,9 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
     """Mesh the volume between surface 1 (below) and surface 2 (above) with wedges.
 
     The stack (:mod:`mesher.stack_core`) with one interval per column, from
-    surface 1's last crossing to surface 2's first crossing into it above.
+    surface 1's last crossing to surface 2's first crossing into it above; with
+    ``settings.region == "sealed"``, only the air surface 2 seals against
+    surface 1 (:func:`mesher.sealed_region.mesh_sealed`).
 
     Parameters
     ----------
@@ -88,6 +91,10 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
         Bad settings, or a request that would not fit in memory.
     """
     settings = settings or MeshSettings()
+    if settings.region == "sealed":
+        from .sealed_region import mesh_sealed
+
+        return mesh_sealed(s1, s2, settings, progress=progress, cancel=cancel)
     warnings_out: list[str] = list(s1.cleanup.warnings) + list(s2.cleanup.warnings)
     stage = StageClock(progress, cancel)
 

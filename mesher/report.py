@@ -182,6 +182,21 @@ def stack_report(problem: str, surfaces, settings: dict, front, assembled, limit
     )
 
 
+def _sealed_line(r: dict) -> str:
+    """The sealed deadspace's line: its volume, pieces and capped openings."""
+    region = r.get("region")
+    caps = ", ".join(f"{name} {area:.0f} mm^2" for name, area in r["openings_mm2"].items())
+    if region is None:
+        text = f"sealed deadspace {r.get('zone_volume_mm3', {}).get('deadspace', 0.0) / 1000:.1f} cm^3"
+    elif region["name"] == "sealed":
+        pieces = r["counts"]["pieces"]
+        text = f"sealed deadspace {region['sealed_mm3'] / 1000:.1f} cm^3 meshed" + (f" in {pieces} pieces" if pieces > 1 else "")
+    else:
+        text = (f"of which sealed: {region['sealed_in_mesh_mm3'] / 1000:.1f} cm^3 of the sealed deadspace's "
+                f"{region['sealed_mm3'] / 1000:.1f} cm^3 (--region sealed meshes all of it)")
+    return text + (f"; openings capped: {caps}" if caps else "")
+
+
 def summary_lines(report, output: str | None = None, fmt: str | None = None) -> list[str]:
     """A few lines for the terminal: counts, zones, left-out areas, volume, quality, warnings.
 
@@ -204,15 +219,13 @@ def summary_lines(report, output: str | None = None, fmt: str | None = None) -> 
         zones = ", ".join(f"{k} {v:,}" for k, v in c.get("zone_cells", {}).items())
         lines.append(f"zones: {zones}" + (f"; respirator columns {c['respirator_columns']}" if "respirator_columns" in c else ""))
     if "openings_mm2" in r:
-        zones = r.get("zone_volume_mm3", {})
-        caps = ", ".join(f"{name} {area:.0f} mm^2" for name, area in r["openings_mm2"].items())
-        lines.append(f"sealed deadspace {zones.get('deadspace', 0.0) / 1000:.1f} cm^3"
-                     + (f"; openings capped: {caps}" if caps else ""))
+        lines.append(_sealed_line(r))
     limit = r.get("respirator_slope_limit")
     if limit and limit["columns_lowered"]:
         lines.append(f"respirator lowered by up to {limit['max_lowered_mm']:.2f} mm along z "
                      f"({limit['max_lowered_across_mm']:.2f} mm across the wall) in {limit['columns_lowered']:,} columns "
-                     f"where it was steeper than slope {limit['max_wall_slope']:g} (--keep-steep-walls: as found)")
+                     f"where it was steeper than slope {limit['max_wall_slope']:g}"
+                     + (" (--keep-steep-walls: as found)" if r["problem"] == "cfd" else ""))
     left = left_out(a)
     if left:
         lines.append("left out (mm^2): " + ", ".join(f"{k} {v:.0f}" for k, v in left.items()))

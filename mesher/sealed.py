@@ -20,7 +20,7 @@ layered stack:
    Extra z-rays along every base edge near the respirator find the edges
    along which the shell comes within ``gap_mm`` of the skin (or into it),
    and the side faces that reach into the shell's material at some ray
-   (at a quarter, half or three quarters of their height); air does not pass sideways across either.
+   (anywhere but near their top and bottom); air does not pass sideways across either.
 3. **Connectivity** (:func:`sealed_air`): air cells joined through faces that
    are neither medium, nor a cap, nor on a seal edge; every component that
    reaches the domain's exterior or outer sides is outside air, every other
@@ -99,8 +99,9 @@ class _CrossingsAbove:
         return self.starts[query] - np.searchsorted(self.keys, query * self.span + (z - self.low), side="right")
 
 
-#: Heights, as shares of a side face's height, where the shell's material is looked for.
-FACE_HEIGHTS = (0.25, 0.5, 0.75)
+#: The part of a side face's height, as shares from its bottom, where the shell's material is looked for:
+#: all of it but a tenth at either end, where the face meets the interfaces above and below.
+FACE_SPAN = (0.1, 0.9)
 
 
 @dataclass(frozen=True)
@@ -139,7 +140,12 @@ class EdgeSamples:
         return self.keys[self.touches[self.query].any(axis=1)]
 
     def crossed(self, keys: np.ndarray, z_low: np.ndarray, z_high: np.ndarray) -> np.ndarray:
-        """(f,) bool: side faces the shell's material reaches into at some sample (:data:`FACE_HEIGHTS`).
+        """(f,) bool: side faces the shell's material reaches into at some sample ray.
+
+        At each ray along the face's edge, the face spans an interval of
+        heights (:data:`FACE_SPAN` of it); the material reaches into it when
+        a shell crossing lies in the interval or the interval starts inside
+        the material (an odd number of crossings above).
 
         Parameters
         ----------
@@ -154,13 +160,14 @@ class EdgeSamples:
         at = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
         sampled = self.keys[at] == keys
         rows = np.flatnonzero(sampled)
+        first, last = FACE_SPAN
         for k, t in enumerate(self.fractions):
             bottom = (1 - t) * z_low[rows, 0] + t * z_low[rows, 1]
             top = (1 - t) * z_high[rows, 0] + t * z_high[rows, 1]
-            for share in FACE_HEIGHTS:
-                height = bottom + share * (top - bottom)
-                inside = self._shell_above(self.query[at[rows], k], height) % 2 == 1
-                out[rows[inside]] = True
+            query = self.query[at[rows], k]
+            above_low = self._shell_above(query, bottom + first * (top - bottom))
+            above_high = self._shell_above(query, bottom + last * (top - bottom))
+            out[rows[(above_low != above_high) | (above_low % 2 == 1)]] = True
         return out
 
 

@@ -39,6 +39,9 @@ from .tolerances import (CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH,
 METHODS = ("paper", "smooth")
 OFFSETS = ("z", "normal")
 
+#: What problem 1 meshes: the whole gap between the surfaces, or only the sealed air.
+REGIONS = ("between", "sealed")
+
 #: Face sets of the tissue layer: the virtual (bone) surface and the skin.
 TISSUE_SURFACE_NAMES = ("bone", "skin")
 
@@ -183,6 +186,12 @@ class MeshSettings(_Settings):
         Fluent's cell metrics (:mod:`mesher.quality`) beyond which a cell's
         columns are left out, like the cells checkMesh would reject; None
         (the default for problem 1) checks only OpenFOAM's criteria.
+    region : {"between", "sealed"}
+        ``"between"``: all the volume between the two surfaces along z (one
+        gap per column, the paper's). ``"sealed"``: the air surface 2 (a
+        respirator) seals against surface 1, with caps over its openings,
+        found by connectivity (:mod:`mesher.sealed_region`); needs a layer
+        count, not a spacing.
     """
 
     grid_mm: float = _grid(1.0)
@@ -205,6 +214,9 @@ class MeshSettings(_Settings):
     max_cell_skewness: float | None = _limit(None, "--max-cell-skewness", "S", "equiangle skewness")
     max_aspect_ratio: float | None = _limit(None, "--max-aspect-ratio", "A", "aspect ratio")
     max_squish: float | None = _limit(None, "--max-squish", "Q", "squish")
+    region: str = setting("between", flag="--region", choices=REGIONS, gui="Region",
+                          help="between: all the volume between the surfaces along z; sealed: only the air "
+                               "surface 2 (a respirator) seals against surface 1, openings capped")
 
     def __post_init__(self):
         _check_positive(self, ("grid_mm", "min_thickness_mm", "max_slope"))
@@ -223,6 +235,11 @@ class MeshSettings(_Settings):
                 )
         if self.keep_pieces not in ("largest", "all"):
             raise ParameterError(f"keep_pieces {self.keep_pieces!r}; expected 'largest' or 'all'")
+        if self.region not in REGIONS:
+            raise ParameterError(f"region {self.region!r}; expected one of {', '.join(REGIONS)}")
+        if self.region == "sealed" and isinstance(self.layers, UniformSpacing):
+            raise ParameterError(f"layers {self.layers!r} with region 'sealed'; the sealed region takes a layer "
+                                 "count per air gap (--layers N or graded layers), not a spacing")
         if len(self.surface_names) != 2 or len(set(self.surface_names)) != 2 or "lateral" in self.surface_names:
             raise ParameterError(f"surface names {self.surface_names!r}; expected two different names other than 'lateral'")
 
@@ -260,11 +277,14 @@ class TissueSettings(MeshSettings):
                           help="virtual surface: the paper's Delaunay interpolation or a thin-plate spline")
     offset: str = setting("z", flag="--offset", choices=OFFSETS, gui="Offset",
                           help="apply depths along -z (the paper) or along the skin normal")
+    region: str = setting("between", help="the tissue layer is all the volume between bone and skin")
 
     def __post_init__(self):
         super().__post_init__()
         if self.method not in METHODS or self.offset not in OFFSETS:
             raise ParameterError(f"method {self.method!r}, offset {self.offset!r}; expected one of {METHODS} and {OFFSETS}")
+        if self.region != "between":
+            raise ParameterError(f"region {self.region!r}; the tissue layer is the whole volume between bone and skin ('between')")
         if tuple(self.surface_names) != TISSUE_SURFACE_NAMES:
             raise ParameterError(f"surface names {self.surface_names!r}; the tissue layer's are {TISSUE_SURFACE_NAMES}")
 

@@ -414,13 +414,22 @@ def _medium_table(local_tri, walls: Walls) -> np.ndarray:
     The air slot below it is medium too where the wall starts at the skin
     (contact) or at the wall below (joined) at two corners or three: a seal
     or junction line one node wide still parts the air on its two sides.
+    Below a wall in contact every slot is medium: the slots of absent walls
+    under it (a cup's side pressed into the skin, with no lip in its column)
+    lie inside the shell, not in air.
     """
     w = walls.n_slots
     present = walls.present[local_tri].all(axis=1)  # (t, w)
-    starts_below = (walls.present & (walls.contact | walls.joined))[local_tri].sum(axis=1) >= 2
+    at_corners = walls.present[local_tri]
+    contact = (at_corners & walls.contact[local_tri]).sum(axis=1) >= 2
+    joined = (at_corners & walls.joined[local_tri]).sum(axis=1) >= 2
     table = np.zeros((len(local_tri), 2 * w + 1), dtype=bool)
     table[:, 1:-1:2] = present
-    table[:, 0:-1:2] = starts_below & present
+    table[:, 0:-1:2] = (contact | joined) & present
+    # A wall in contact above slot s: every slot below it is inside the shell.
+    buried = np.flip(np.logical_or.accumulate(np.flip(contact & present, axis=1), axis=1), axis=1)  # (t, w)
+    table[:, 0:-1:2] |= buried
+    table[:, 1:-2:2] |= buried[:, 1:]
     return table
 
 

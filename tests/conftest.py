@@ -33,3 +33,12 @@ def shared_data_path() -> Path:
 def shared_data() -> Path:
     """Path to ``../shared/data``; the test fails loudly if it is absent."""
     return shared_data_path()
+
+
+@pytest.fixture(scope="session")
+def niosh_voxels(shared_data):
+    """The sealed deadspace of the shared NIOSH head and mask on 0.8 mm voxels (``deadspace_voxels``)."""
+    from deadspace_voxels import sealed_deadspace
+
+    return sealed_deadspace(shared_data / "headforms" / "niosh_medium_20k.stl",
+                            shared_data / "respirators" / "invert_m_on_niosh_medium.stl", size_mm=0.8)

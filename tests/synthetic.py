@@ -114,7 +114,7 @@ def _square_walls(half: float, z0: float, z1: float) -> list:
     return out
 
 
-def cup_surface(outer=20.3, wall=3.0, bottom=-1.0, ceiling=10.3, port=5.3, name="cup") -> Surface:
+def cup_surface(outer=20.3, wall=3.0, bottom=-1.0, ceiling=10.3, port=5.3, name="cup", lip=None) -> Surface:
     """A square cup with wall thickness over z = 0, open below, with a square port in its top.
 
     A closed shell (the material's outside, normals pointing out of it): outer
@@ -125,16 +125,32 @@ def cup_surface(outer=20.3, wall=3.0, bottom=-1.0, ceiling=10.3, port=5.3, name=
     air it seals on the plane z = 0 is the inner box, ``(2 (outer - wall))^2 *
     ceiling``, and its port is a ``2 port`` square (the default sizes keep
     every wall off a 1 mm lattice).
+
+    ``lip = (z_low, z_high, width)`` adds an inward-turned lip: a flange on
+    the inner sides from ``z_low`` to ``z_high``, reaching ``width`` inward.
+    A ray from the skin under it meets the lip first, and the sealed air
+    goes on above it; the sealed volume is the inner box less the flange,
+    ``((2 inner)^2 - (2 (inner - width))^2) (z_high - z_low)``.
     """
     inner, top = outer - wall, ceiling + wall
     parts = [
         (_square_walls(outer, bottom, top), "out"),
-        (_square_walls(inner, bottom, ceiling), "in"),
         (_square_walls(port, ceiling, top), "in"),
         (_ring(inner, outer, bottom), (0, 0, -1)),
         (_ring(port, outer, top), (0, 0, 1)),
         (_ring(port, inner, ceiling), (0, 0, -1)),
     ]
+    if lip is None:
+        parts.append((_square_walls(inner, bottom, ceiling), "in"))
+    else:
+        z_low, z_high, width = lip
+        parts += [
+            (_square_walls(inner, bottom, z_low), "in"),
+            (_ring(inner - width, inner, z_low), (0, 0, -1)),
+            (_square_walls(inner - width, z_low, z_high), "in"),
+            (_ring(inner - width, inner, z_high), (0, 0, 1)),
+            (_square_walls(inner, z_high, ceiling), "in"),
+        ]
     corners = []
     for triangles, facing in parts:
         for tri in triangles:

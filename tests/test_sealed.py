@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from deadspace_voxels import covered_by, sealed_deadspace
+from deadspace_voxels import covered_by
 from judges import checkmesh
 from mesher.export import write_mesh
 from mesher.levels import Graded
@@ -106,12 +106,6 @@ def test_openings_are_holes_of_the_top_wall_inside_its_outline():
     labels = opening_triangles(tri, inside & ~hole, border, np.ones(len(tri)))
     assert (labels[hole] == 0).all()
     assert (labels[~hole] == -1).all()
-
-
-@pytest.fixture(scope="module")
-def niosh_voxels(shared_data):
-    return sealed_deadspace(shared_data / "headforms" / "niosh_medium_20k.stl",
-                            shared_data / "respirators" / "invert_m_on_niosh_medium.stl", size_mm=0.8)
 
 
 def test_reference_voxels_give_the_published_sealed_volume(niosh_voxels):

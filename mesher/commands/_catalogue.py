@@ -19,6 +19,7 @@ SETTINGS = {
             'max_cell_skewness': {'flag': '--max-cell-skewness', 'metavar': 'S', 'help': 'leave out cells beyond this Fluent equiangle skewness', 'parse': 'positive_float', 'choices': None, 'default': 'off'},
             'max_aspect_ratio': {'flag': '--max-aspect-ratio', 'metavar': 'A', 'help': 'leave out cells beyond this Fluent aspect ratio', 'parse': 'positive_float', 'choices': None, 'default': 'off'},
             'max_squish': {'flag': '--max-squish', 'metavar': 'Q', 'help': 'leave out cells beyond this Fluent squish', 'parse': 'positive_float', 'choices': None, 'default': 'off'},
+            'region': {'flag': '--region', 'metavar': None, 'help': 'between: all the volume between the surfaces along z; sealed: only the air surface 2 (a respirator) seals against surface 1, openings capped', 'parse': None, 'choices': ('between', 'sealed'), 'default': 'between'},
         },
         'shown': {
             'layers': '5 layers',

@@ -13,7 +13,7 @@ ORDER = 10
 
 #: MeshSettings fields with a flag of their own.
 FLAGGED = ("grid_mm", "refine_mm", "min_thickness_mm", "max_slope", "wall_layer_cells", "keep_pieces",
-           "max_cell_skewness", "max_aspect_ratio", "max_squish")
+           "max_cell_skewness", "max_aspect_ratio", "max_squish", "region")
 
 
 def add_arguments(parser) -> None:
