@@ -15,10 +15,9 @@ import numpy as np
 
 from .columns import STATUS_NAMES, VALID, Columns, facing_sheets, select_columns
 from .errors import NoVolumeError
-from .footprint import Footprint
-from .frame import Frame
 from .layout import ColumnLayout
 from .levels import Graded, column_levels
+from .mesh_result import MeshResult
 from .repair import RepairLimits
 from .settings import MeshSettings
 from .report import stack_report
@@ -28,35 +27,8 @@ from .stack_core import (StackCells, assemble, columns_over, dual_areas, extrude
                          triangle_slopes)
 from .stages import Cancelled, StageClock
 from .surface import Surface
-from .volume import VolumeMesh
 
 __all__ = ["Cancelled", "MeshResult", "MeshSettings", "mesh_two_surfaces"]
-
-
-@dataclass(frozen=True)
-class MeshResult:
-    """A mesh and everything learned while making it.
-
-    Attributes
-    ----------
-    mesh : VolumeMesh
-        In the coordinates of the input surfaces.
-    report : dict
-        JSON-ready: counts, areas (mm^2), seconds per stage, warnings.
-    frame : Frame
-        The projection frame used (local +z from surface 1 to surface 2).
-    footprint : Footprint
-        Segment K, all of it (also the columns left out).
-    columns : Columns or None
-        Bounding heights and status of every footprint node (None for the
-        sealed region, meshed on the multi-zone stack).
-    """
-
-    mesh: VolumeMesh
-    report: dict
-    frame: Frame
-    footprint: Footprint
-    columns: Columns | None
 
 
 def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = None,
@@ -142,7 +114,12 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
     stage("build", 0.9)
     stage("assemble", 1.0)
     report = _report(front, (s1, s2), settings, columns, areas, assembled, limits, stage.seconds, warnings_out)
-    return MeshResult(assembled.mesh, report, frame, footprint, columns)
+    result = MeshResult(assembled.mesh, report, frame, footprint, columns)
+    if settings.report_sealed:
+        from .sealed_region import with_sealed_share
+
+        result = with_sealed_share(result, s1, s2, settings, front.bounds)
+    return result
 
 
 def _report(front, surfaces, settings: MeshSettings, columns: Columns, areas, assembled, limits, seconds, warnings):

@@ -185,15 +185,15 @@ def stack_report(problem: str, surfaces, settings: dict, front, assembled, limit
 def _sealed_line(r: dict) -> str:
     """The sealed deadspace's line: its volume, pieces and capped openings."""
     region = r.get("region")
-    caps = ", ".join(f"{name} {area:.0f} mm^2" for name, area in r["openings_mm2"].items())
+    caps = ", ".join(f"{name} {area:.0f} mm^2" for name, area in r.get("openings_mm2", {}).items())
     if region is None:
         text = f"sealed deadspace {r.get('zone_volume_mm3', {}).get('deadspace', 0.0) / 1000:.1f} cm^3"
     elif region["name"] == "sealed":
         pieces = r["counts"]["pieces"]
         text = f"sealed deadspace {region['sealed_mm3'] / 1000:.1f} cm^3 meshed" + (f" in {pieces} pieces" if pieces > 1 else "")
     else:
-        text = (f"of which sealed: {region['sealed_in_mesh_mm3'] / 1000:.1f} cm^3 of the sealed deadspace's "
-                f"{region['sealed_mm3'] / 1000:.1f} cm^3 (--region sealed meshes all of it)")
+        text = (f"of which sealed: {region['sealed_in_mesh_mm3'] / 1000:.1f} cm^3; the sealed deadspace found is "
+                f"{region['sealed_mm3'] / 1000:.1f} cm^3 (--region sealed meshes it)")
     return text + (f"; openings capped: {caps}" if caps else "")
 
 
@@ -218,7 +218,7 @@ def summary_lines(report, output: str | None = None, fmt: str | None = None) -> 
     if len(r.get("zone_volume_mm3", {})) > 1:
         zones = ", ".join(f"{k} {v:,}" for k, v in c.get("zone_cells", {}).items())
         lines.append(f"zones: {zones}" + (f"; respirator columns {c['respirator_columns']}" if "respirator_columns" in c else ""))
-    if "openings_mm2" in r:
+    if "openings_mm2" in r or "region" in r:
         lines.append(_sealed_line(r))
     limit = r.get("respirator_slope_limit")
     if limit and limit["columns_lowered"]:

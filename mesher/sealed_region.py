@@ -38,7 +38,7 @@ from .smooth import Smoothing
 from .surface import Surface
 from .volume import WEDGE_FACES, VolumeMesh
 
-__all__ = ["SEAL_NAME", "mesh_sealed", "region_cells", "sealed_settings"]
+__all__ = ["SEAL_NAME", "mesh_sealed", "region_cells", "sealed_in", "sealed_settings", "with_sealed_share"]
 
 #: Face set of the region's sides where the respirator's rim meets the skin.
 SEAL_NAME = "seal"
@@ -103,7 +103,7 @@ def mesh_sealed(s1: Surface, s2: Surface, settings: MeshSettings,
         No sealed air: the respirator does not meet the head all round.
     """
     from .errors import NoVolumeError
-    from .pipeline import MeshResult
+    from .mesh_result import MeshResult
     from .stack import DEADSPACE, mesh_cfd
 
     stack = mesh_cfd(s1, s2, sealed_settings(settings), progress=progress, cancel=cancel)
@@ -116,6 +116,78 @@ def mesh_sealed(s1: Surface, s2: Surface, settings: MeshSettings,
     mesh, dropped = _checked_region(stack.mesh, keep, settings)
     report = _report(stack.report, mesh, settings, stack.footprint, dropped)
     return MeshResult(mesh, report, stack.frame, stack.footprint, None)
+
+
+def with_sealed_share(between, s1: Surface, s2: Surface, settings: MeshSettings, bounds_xy: np.ndarray):
+    """A ``"between"`` result with the sealed deadspace's volume and how much of the mesh lies in it.
+
+    The sealed region is meshed on the same Segment K (``bounds_xy``, local
+    frame) and frame, so that both meshes stand on the same base triangles;
+    a cell of ``between`` lies in the sealed air when its centroid does
+    (:func:`sealed_in`).
+
+    Returns
+    -------
+    MeshResult
+        ``between`` with ``report["region"]``: ``sealed_mm3`` and ``sealed_in_mesh_mm3``.
+    """
+    import dataclasses
+    import time
+
+    from .errors import NoVolumeError
+    from .levels import UniformCount
+
+    start = time.perf_counter()
+    layers = settings.layers if hasattr(settings.layers, "n") else UniformCount(5)
+    try:
+        sealed = mesh_sealed(s1, s2, settings.replace(region="sealed", report_sealed=False, layers=layers,
+                                                      bounds_xy=np.asarray(bounds_xy).tolist(), frame=between.frame))
+    except NoVolumeError:
+        sealed_mm3, inside_mm3 = 0.0, 0.0
+    else:
+        sealed_mm3 = float(sealed.mesh.cell_volumes().sum())
+        inside = sealed_in(between, sealed)
+        inside_mm3 = float(between.mesh.cell_volumes()[inside].sum())
+    region = {"name": "between", "sealed_mm3": sealed_mm3, "sealed_in_mesh_mm3": inside_mm3}
+    seconds = {**between.report.seconds, "sealed_share": time.perf_counter() - start}
+    report = dataclasses.replace(between.report, seconds=seconds, details={**between.report.details, "region": region})
+    return dataclasses.replace(between, report=report)
+
+
+def sealed_in(between, sealed) -> np.ndarray:
+    """(k,) bool: the cells of one mesh whose centroids lie in the cells of another on the same base triangles.
+
+    Parameters
+    ----------
+    between, sealed : MeshResult
+        Meshes on the same footprint and frame (columns along local z): a
+        centroid lies in a cell of its base triangle when its height is
+        between the means of that cell's bottom and top nodes.
+
+    Raises
+    ------
+    InternalError
+        The two footprints differ.
+    """
+    from .errors import InternalError
+
+    if not (np.array_equal(between.footprint.xy, sealed.footprint.xy)
+            and np.array_equal(between.footprint.triangles, sealed.footprint.triangles)):
+        raise InternalError("the sealed region was meshed on another Segment K than the mesh it is compared with")
+    frame = between.frame
+    z_b = frame.to_local(between.mesh.points)[:, 2]
+    z_s = frame.to_local(sealed.mesh.points)[:, 2]
+    centre = z_b[between.mesh.wedges].mean(axis=1)
+    low = z_s[sealed.mesh.wedges[:, :3]].mean(axis=1)
+    high = z_s[sealed.mesh.wedges[:, 3:]].mean(axis=1)
+    floor = min(centre.min(initial=0.0), low.min(initial=0.0)) - 1.0
+    span = max(centre.max(initial=0.0), high.max(initial=0.0)) - floor + 1.0
+    keys = sealed.mesh.cell_column * span + (low - floor)
+    order = np.argsort(keys)
+    wanted = between.mesh.cell_column * span + (centre - floor)
+    at = np.searchsorted(keys[order], wanted, side="right") - 1
+    cell = order[np.maximum(at, 0)]
+    return (at >= 0) & (sealed.mesh.cell_column[cell] == between.mesh.cell_column) & (centre < high[cell])
 
 
 def _checked_region(stack_mesh: VolumeMesh, keep: np.ndarray, settings: MeshSettings):

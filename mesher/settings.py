@@ -192,6 +192,9 @@ class MeshSettings(_Settings):
         respirator) seals against surface 1, with caps over its openings,
         found by connectivity (:mod:`mesher.sealed_region`); needs a layer
         count, not a spacing.
+    report_sealed : bool
+        With ``"between"``: also find the sealed deadspace and report how
+        much of the mesh lies in it (about as long again as ``"sealed"``).
     """
 
     grid_mm: float = _grid(1.0)
@@ -217,6 +220,8 @@ class MeshSettings(_Settings):
     region: str = setting("between", flag="--region", choices=REGIONS, gui="Region",
                           help="between: all the volume between the surfaces along z; sealed: only the air "
                                "surface 2 (a respirator) seals against surface 1, openings capped")
+    report_sealed: bool = setting(False, help="also find the sealed deadspace and report how much of the mesh "
+                                              "lies in it (about as long again as --region sealed)")
 
     def __post_init__(self):
         _check_positive(self, ("grid_mm", "min_thickness_mm", "max_slope"))

@@ -205,3 +205,20 @@ def test_niosh_sealed_region_against_the_voxel_flood_fill(niosh_sealed, niosh_vo
 @pytest.mark.judge
 def test_niosh_sealed_region_passes_checkmesh(niosh_sealed, tmp_path):
     assert_checkmesh_ok(niosh_sealed, tmp_path)
+
+
+def test_between_reports_how_much_of_it_is_sealed():
+    """The lipped cup's first gaps lie inside its sealed air; the summary gives both volumes."""
+    cup = cup_surface(lip=LIP)
+    between = mesh_two_surfaces(head(), cup, MeshSettings(grid_mm=1.0, report_sealed=True))
+    sealed = mesh_two_surfaces(head(), cup, MeshSettings(grid_mm=1.0, region="sealed"))
+    region = between.report["region"]
+    assert region["name"] == "between"
+    assert region["sealed_mm3"] == pytest.approx(sealed.report["volume_mm3"], rel=0.02)
+    # The air under and inside the lip is sealed; the first gap over the port is not only (it ends at the cap).
+    assert 0.9 * between.report["volume_mm3"] < region["sealed_in_mesh_mm3"] <= between.report["volume_mm3"]
+    line = [l for l in summary_lines(between.report) if l.startswith("of which sealed")]
+    assert line and f"{region['sealed_mm3'] / 1000:.1f} cm^3" in line[0]
+    assert "sealed_share" in between.report["seconds"]
+    plain = mesh_two_surfaces(head(), cup, MeshSettings(grid_mm=1.0))
+    assert "region" not in plain.report and plain.mesh.n_cells == between.mesh.n_cells

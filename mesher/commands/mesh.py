@@ -26,6 +26,9 @@ def add_arguments(parser) -> None:
     opts = parser.add_argument_group("meshing")
     add_smoothing_arguments(opts, "MeshSettings")
     add_settings_arguments(opts, "MeshSettings", FLAGGED[2:])
+    opts.add_argument("--report-sealed", action="store_true",
+                      help="with --region between: also find the sealed deadspace and say how much of the mesh "
+                           "lies in it (about as long again as --region sealed)")
     opts.add_argument("--no-wall-cap", action="store_true",
                       help="keep the layer rule exactly (the paper's); may fail checkMesh on steep, deep regions")
     opts.add_argument("--units", choices=("mm", "cm", "m"), default="mm", help="units of both surface files (default mm)")
@@ -45,6 +48,8 @@ def settings_from_args(args):
         changes["frame"] = frame
     if getattr(args, "names", None):
         changes["surface_names"] = tuple(args.names)
+    if getattr(args, "report_sealed", False):
+        changes["report_sealed"] = True
     if getattr(args, "no_wall_cap", False):
         changes["wall_layer_cells"] = None
     return MeshSettings(**changes)
