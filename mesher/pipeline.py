@@ -130,6 +130,7 @@ def _report(front, surfaces, settings: MeshSettings, columns: Columns, areas, as
     status_area = np.bincount(columns.status, weights=dual, minlength=len(STATUS_NAMES))
     tri_area = footprint.triangle_areas()
     thickness = built.z2 - built.z1
+    gap = np.nan_to_num(columns.z2 - columns.z1)[footprint.triangles[assembled.dropped_small]].mean(axis=1)
     left_out = {
         **{f"columns_{STATUS_NAMES[k]}": float(status_area[k]) for k in range(len(STATUS_NAMES)) if k != VALID},
         "steep": float(tri_area[areas.steep].sum()),
@@ -144,6 +145,7 @@ def _report(front, surfaces, settings: MeshSettings, columns: Columns, areas, as
         details={
             "column_counts": {STATUS_NAMES[k]: int(v) for k, v in enumerate(status_counts)},
             "thickness_mm": {"min": float(thickness.min()), "max": float(thickness.max()), "mean": float(thickness.mean())},
+            "pieces_left_out_mm3": float((gap * tri_area[assembled.dropped_small]).sum()),
         })
 
 

@@ -229,6 +229,11 @@ def summary_lines(report, output: str | None = None, fmt: str | None = None) -> 
     left = left_out(a)
     if left:
         lines.append("left out (mm^2): " + ", ".join(f"{k} {v:.0f}" for k, v in left.items()))
+    if r.get("pieces_left_out_mm3", 0.0) > 0:
+        keep = r.get("settings", {}).get("keep_pieces")
+        lines.append(f"pieces left out: {r['pieces_left_out_mm3']:.0f} mm^3 between the surfaces"
+                     + (" (--keep-pieces all keeps every piece)" if keep == "largest" else
+                        " (smaller than the smallest piece kept)"))
     if "thickness_mm" in r:
         t = r["thickness_mm"]
         lines.append(f"gap {t['min']:.3g} to {t['max']:.3g} mm; volume {r['volume_mm3']:.6g} mm^3")

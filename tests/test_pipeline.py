@@ -488,3 +488,22 @@ def test_real_pair_volume_does_not_drop_with_a_finer_grid(real_surfaces):
     fine = mesh_two_surfaces(s1, mask, MeshSettings(grid_mm=1.0)).report
     assert fine["areas_mm2"]["meshed"] > 0.95 * coarse["areas_mm2"]["meshed"], (coarse["areas_mm2"], fine["areas_mm2"])
     assert fine["volume_mm3"] == pytest.approx(coarse["volume_mm3"], rel=0.05)
+
+
+def test_pieces_left_out_are_reported_with_their_volume():
+    """Two gaps apart (20 x 20 x 3 and 10 x 10 x 2 mm): keeping the largest says what the other held."""
+    from mesher.report import summary_lines
+    from mesher.surface import Surface as _Surface
+
+    big, small = plane_surface(3.0, size=20.0, n=4, center=(-15.0, 0.0)), plane_surface(2.0, size=10.0, n=2, center=(15.0, 0.0))
+    two = _Surface(np.vstack([big.points, small.points]),
+                   np.vstack([big.triangles, small.triangles + big.n_points]), name="two squares")
+    low = plane_surface(0.0, size=60.0, n=12)
+    largest = mesh_two_surfaces(low, two, MeshSettings(grid_mm=1.0, min_component_cells=1))
+    assert largest.report["pieces_left_out_mm3"] == pytest.approx(10 * 10 * 2, rel=0.2)
+    assert any(line.startswith("pieces left out: ") and "--keep-pieces all" in line
+               for line in summary_lines(largest.report))
+    every = mesh_two_surfaces(low, two, MeshSettings(grid_mm=1.0, min_component_cells=1, keep_pieces="all"))
+    assert every.report["pieces_left_out_mm3"] == 0
+    assert every.report["volume_mm3"] - largest.report["volume_mm3"] == pytest.approx(
+        largest.report["pieces_left_out_mm3"], rel=0.2)
