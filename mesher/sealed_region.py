@@ -214,7 +214,11 @@ def _checked_region(stack_mesh: VolumeMesh, keep: np.ndarray, settings: MeshSett
     dropped = 0.0
     for _ in range(MAX_CHECK_ROUNDS):
         mesh = region_cells(stack_mesh, keep, settings.surface_names, settings.zone_name)
-        checks = foam_face_checks(mesh.points, mesh.wedges, mesh.topology)
+        # Faces inside the region passed in the stack; only the cells on its boundary can fail now.
+        on_boundary = np.zeros(mesh.n_cells, dtype=bool)
+        for rows in mesh.face_sets.values():
+            on_boundary[rows[:, 0]] = True
+        checks = foam_face_checks(mesh.points, mesh.wedges, mesh.topology, cells=on_boundary)
         bad = (checks.skewness > limit) | (checks.non_orthogonality_deg > FOAM_MAX_NON_ORTHOGONALITY_DEG)
         if not bad.any():
             break
