@@ -27,14 +27,16 @@ margin so that the air beyond the rim reaches the outside.
 
 from __future__ import annotations
 
+import dataclasses
+import time
 from typing import Callable
 
 import numpy as np
 
-from .errors import ParameterError
+from .errors import InternalError, NoVolumeError, ParameterError
+from .levels import UniformCount
 from .report import MeshReport
 from .settings import CfdSettings, MeshSettings
-from .smooth import Smoothing
 from .surface import Surface
 from .volume import WEDGE_FACES, VolumeMesh
 
@@ -62,11 +64,8 @@ def sealed_settings(settings: MeshSettings) -> CfdSettings:
     """
     if not hasattr(settings.layers, "n"):
         raise ParameterError(f"layers {settings.layers!r} with region 'sealed'; expected a layer count")
-    smoothing = settings.smoothing
-    if smoothing.vertical:
-        smoothing = Smoothing(**{**smoothing.__dict__, "vertical": False})
-    from .levels import UniformCount
-
+    # The stack keeps its interfaces fixed and smooths its levels sideways only.
+    smoothing = dataclasses.replace(settings.smoothing, vertical=False)
     return CfdSettings(
         grid_mm=settings.grid_mm, refine_mm=settings.refine_mm, bounds_xy=settings.bounds_xy,
         margin_mm=MARGIN_CELLS * settings.grid_mm, exterior_distance_mm=OUTSIDE_AIR_MM,
@@ -102,7 +101,6 @@ def mesh_sealed(s1: Surface, s2: Surface, settings: MeshSettings,
     NoVolumeError
         No sealed air: the respirator does not meet the head all round.
     """
-    from .errors import NoVolumeError
     from .mesh_result import MeshResult
     from .stack import DEADSPACE, mesh_cfd
 
@@ -131,12 +129,6 @@ def with_sealed_share(between, s1: Surface, s2: Surface, settings: MeshSettings,
     MeshResult
         ``between`` with ``report["region"]``: ``sealed_mm3`` and ``sealed_in_mesh_mm3``.
     """
-    import dataclasses
-    import time
-
-    from .errors import NoVolumeError
-    from .levels import UniformCount
-
     start = time.perf_counter()
     layers = settings.layers if hasattr(settings.layers, "n") else UniformCount(5)
     try:
@@ -169,8 +161,6 @@ def sealed_in(between, sealed) -> np.ndarray:
     InternalError
         The two footprints differ.
     """
-    from .errors import InternalError
-
     if not (np.array_equal(between.footprint.xy, sealed.footprint.xy)
             and np.array_equal(between.footprint.triangles, sealed.footprint.triangles)):
         raise InternalError("the sealed region was meshed on another Segment K than the mesh it is compared with")
@@ -340,8 +330,6 @@ def _local_face(wedges: np.ndarray, face_nodes: np.ndarray) -> np.ndarray:
 def _report(stack_report: MeshReport, mesh: VolumeMesh, settings: MeshSettings, footprint,
             dropped_mm3: float) -> MeshReport:
     """The stack's report, told of the sealed region only."""
-    import dataclasses
-
     stack = stack_report.as_dict()
     volumes = mesh.cell_volumes()
     counts = {
