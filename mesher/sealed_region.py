@@ -335,7 +335,7 @@ def _report(stack_report: MeshReport, mesh: VolumeMesh, settings: MeshSettings, 
     counts = {
         **{k: stack["counts"][k] for k in ("layers", "segment_k_nodes", "slot_layers")},
         "nodes": mesh.n_points, "wedges": mesh.n_cells,
-        "columns": int(len(np.unique(mesh.wedges[:, :3]))),
+        "columns": int(len(np.unique(footprint.triangles[np.unique(mesh.cell_column)]))),
         "base_triangles": int(len(np.unique(mesh.cell_column))),
         "face_sets": {name: int(len(rows)) for name, rows in mesh.face_sets.items()},
         "pieces": _pieces(mesh),

@@ -222,3 +222,12 @@ def test_between_reports_how_much_of_it_is_sealed():
     assert "sealed_share" in between.report["seconds"]
     plain = mesh_two_surfaces(head(), cup, MeshSettings(grid_mm=1.0))
     assert "region" not in plain.report and plain.mesh.n_cells == between.mesh.n_cells
+
+
+def test_region_counts_its_columns_and_base_triangles(lipped_cup):
+    """Columns are the Segment K nodes under the region's base triangles, not its nodes."""
+    counts, mesh = lipped_cup.report["counts"], lipped_cup.mesh
+    triangles = np.unique(mesh.cell_column)
+    assert counts["base_triangles"] == len(triangles)
+    assert counts["columns"] == len(np.unique(lipped_cup.footprint.triangles[triangles]))
+    assert counts["columns"] < mesh.n_points
