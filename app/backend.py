@@ -113,10 +113,11 @@ class MesherBackend:
 
         s = document.settings.tissue
         landmarks = self.landmark_set(face, document.landmarks)
-        key = (id(face), s.method, s.offset)
+        key = (id(face), s.method, s.offset, s.region_margin())
         builder = self._builder
         if builder is None or self._builder_key != key or not builder.matches(landmarks):
-            builder = VirtualSurfaceBuilder(face, landmarks, method=s.method, offset=s.offset)
+            builder = VirtualSurfaceBuilder(face, landmarks, method=s.method, offset=s.offset,
+                                            region_margin_mm=s.region_margin())
             self._builder, self._builder_key = builder, key
         return builder.evaluate(landmarks.depths)
 

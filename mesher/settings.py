@@ -32,6 +32,7 @@ from .footprint import refinement_levels
 from .levels import LAYER_RULES, Graded, UniformCount, UniformSpacing
 from .settings_json import from_json, to_json
 from .smooth import Smoothing
+from .tissue_region import REGION_MARGIN_MM, TISSUE_REGIONS
 from .tolerances import (CFD_MAX_ASPECT_RATIO, CFD_MAX_SKEWNESS, CFD_MAX_SQUISH, MAX_SLOPE, MAX_WALL_SLOPE,
                          MIN_AIR_GAP_MM, MIN_LAYER_MM, MIN_THICKNESS_MM, MIN_WALL_MM)
 
@@ -269,6 +270,12 @@ class TissueSettings(MeshSettings):
         Delaunay interpolation.
     offset : {"z", "normal"}
         Depths applied along -z (the paper) or along the skin normal.
+    tissue_region : {"landmarks", "whole"}
+        Where the layer is: the landmarks' hull grown by ``region_margin_mm``
+        (the depth tapers to zero across the margin; :mod:`mesher.tissue_region`),
+        or the whole face (depths extrapolated everywhere).
+    region_margin_mm : float
+        Width of that taper (mm).
     """
 
     grid_mm: float = _grid(5.0)
@@ -282,16 +289,28 @@ class TissueSettings(MeshSettings):
                           help="virtual surface: the paper's Delaunay interpolation or a thin-plate spline")
     offset: str = setting("z", flag="--offset", choices=OFFSETS, gui="Offset",
                           help="apply depths along -z (the paper) or along the skin normal")
+    tissue_region: str = setting("landmarks", flag="--tissue-region", choices=TISSUE_REGIONS, gui="Tissue region",
+                                 help="the layer under the landmarks' hull and a margin, or under the whole face")
+    region_margin_mm: float = setting(REGION_MARGIN_MM, flag="--region-margin", metavar="MM", parse="positive_float",
+                                      gui="Region margin", unit="mm",
+                                      help="the depth tapers to zero over this margin around the landmarks' hull")
     region: str = setting("between", help="the tissue layer is all the volume between bone and skin")
 
     def __post_init__(self):
         super().__post_init__()
         if self.method not in METHODS or self.offset not in OFFSETS:
             raise ParameterError(f"method {self.method!r}, offset {self.offset!r}; expected one of {METHODS} and {OFFSETS}")
+        if self.tissue_region not in TISSUE_REGIONS:
+            raise ParameterError(f"tissue region {self.tissue_region!r}; expected one of {', '.join(TISSUE_REGIONS)}")
+        _check_positive(self, ("region_margin_mm",))
         if self.region != "between":
             raise ParameterError(f"region {self.region!r}; the tissue layer is the whole volume between bone and skin ('between')")
         if tuple(self.surface_names) != TISSUE_SURFACE_NAMES:
             raise ParameterError(f"surface names {self.surface_names!r}; the tissue layer's are {TISSUE_SURFACE_NAMES}")
+
+    def region_margin(self) -> float | None:
+        """The margin of the landmarks' region (mm), or None for the whole face."""
+        return self.region_margin_mm if self.tissue_region == "landmarks" else None
 
 
 # --------------------------------------------------------------------------- the CFD stack

@@ -131,6 +131,18 @@ class Surface:
         """A copy with new vertex positions (same triangles)."""
         return dataclasses.replace(self, points=points)
 
+    def subset(self, keep: np.ndarray) -> "Surface":
+        """The surface of some of its triangles, with only the vertices they use.
+
+        Parameters
+        ----------
+        keep : (m,) bool
+            Triangles to keep.
+        """
+        kept = self.triangles[np.asarray(keep, dtype=bool)]
+        used, inverse = np.unique(kept, return_inverse=True)
+        return dataclasses.replace(self, points=self.points[used], triangles=inverse.reshape(-1, 3))
+
 
 def edge_use_counts(triangles: np.ndarray) -> np.ndarray:
     """How many triangles use each undirected edge.

@@ -1,7 +1,9 @@
 """Problem 2 end to end: a face and landmarks with depths -> a wedge mesh of the tissue layer.
 
-The virtual (bone) surface is built from the landmarks (:mod:`mesher.virtual`)
-and the layer between bone (surface 1, below) and skin (surface 2) is meshed
+The virtual (bone) surface is built from the landmarks (:mod:`mesher.virtual`),
+by default under the landmarks' region only (:mod:`mesher.tissue_region`: the
+skin and bone are cut to it), and the layer between bone (surface 1, below)
+and skin (surface 2) is meshed
 by :func:`mesher.pipeline.mesh_two_surfaces`, so the face sets are named
 ``bone``, ``skin`` and ``lateral``. Rays run along +z from bone to skin: the
 face must be in a frame where +z is anterior.
@@ -110,7 +112,7 @@ def mesh_tissue(face: Surface, landmarks: LandmarkSet, settings: TissueSettings 
         settings = settings.replace(**changes)
     method, offset = settings.method, settings.offset
     start = time.perf_counter()
-    virtual = virtual_surface(face, landmarks, method=method, offset=offset)
+    virtual = virtual_surface(face, landmarks, method=method, offset=offset, region_margin_mm=settings.region_margin())
     seconds_virtual = time.perf_counter() - start
     if progress is not None:
         progress(0.1, "virtual surface")
@@ -121,7 +123,12 @@ def mesh_tissue(face: Surface, landmarks: LandmarkSet, settings: TissueSettings 
         if progress is not None:
             progress(0.1 + 0.9 * fraction, stage)
 
-    result = mesh_two_surfaces(virtual.surface, face, settings, progress=scaled, cancel=cancel)
+    bone, skin = virtual.surface, face
+    if virtual.region is not None:
+        # Only the skin over the region: the rest of a bust (the back of the
+        # head at the same x, y) is not the layer's and would hide it from the rays.
+        bone, skin = bone.subset(virtual.region.triangles), skin.subset(virtual.region.triangles)
+    result = mesh_two_surfaces(bone, skin, settings, progress=scaled, cancel=cancel)
     seconds = {"virtual": seconds_virtual, **result.report.seconds}
     report = dataclasses.replace(
         result.report, problem="tissue", seconds=seconds,

@@ -29,16 +29,26 @@ Folds and crossings. A z offset of a skin that is a height field over xy can
 never fold. A normal offset folds where the skin's radius of curvature is
 smaller than the depth. Checked after every evaluation: (a) a bone triangle
 whose xy orientation differs from its skin triangle's (the mesher sees the
-bone along z, so it must stay a height field over xy); (b) a bone vertex that lies above the skin
-along z. Skin triangles steeper than ``tolerances.STEEP_SKIN_SLOPE`` (seen
-edge-on along z) or facing -z are left out of both checks. Fix: the
-normals are first averaged over ``NORMAL_SMOOTHING_ROUNDS`` rings; where a fold
-or crossing remains, the lateral (xy) part of the offset direction is scaled
-down to zero at those vertices and ramps back to full over ``FOLD_RAMP`` times
-the largest depth, repeatedly, until nothing folds (pure -z never folds);
-if a fold remains, :class:`~mesher.errors.SurfaceError` refuses. Crossings
-at steep or overhanging skin (under the nose tip, the sides of the face) are
-inherited from the skin and reported as warnings.
+bone along z, so it must stay a height field over xy); (b) a crossing: the
+offset from a skin vertex passes through another part of the skin (an ear, the
+far side of the nose, a thin scan) before it reaches its depth. Skin triangles
+steeper than ``tolerances.STEEP_SKIN_SLOPE`` (seen edge-on along z) or facing
+-z are left out of both checks. Fix of folds: the normals are first averaged
+over ``NORMAL_SMOOTHING_ROUNDS`` rings; where a fold or crossing remains, the
+lateral (xy) part of the offset direction is scaled down to zero at those
+vertices and ramps back to full over ``FOLD_RAMP`` times the largest depth,
+repeatedly, until nothing folds (pure -z never folds); if a fold remains,
+:class:`~mesher.errors.SurfaceError` refuses. Crossings are never refused: the
+depth of such a vertex is clamped to half its distance to the skin on the other
+side (the layer of each side then reaches at most half way through the body
+part), and the report lists how many vertices were clamped, by how much and
+near which landmarks. Crossings at steep or overhanging skin (under the nose
+tip, the sides of the face) are inherited from the skin and reported as
+warnings.
+
+Region. With a :class:`~mesher.tissue_region.TissueRegion` the depth is kept
+inside the landmarks' hull and tapers to zero across its margin
+(:mod:`mesher.tissue_region`); without one it covers the whole face.
 """
 
 from __future__ import annotations
@@ -50,8 +60,9 @@ import numpy as np
 from .depth_interpolation import paper_weights, tps_weights
 from .errors import ParameterError, SurfaceError
 from .surface import Surface, area_weighted_normals
+from .tissue_region import TissueRegion, landmark_region
 from .tolerances import MIN_THICKNESS_MM, STEEP_SKIN_SLOPE
-from .tolerances import COLLINEAR_RATIO, MIN_COVERAGE, RAY_START_MM
+from .tolerances import COLLINEAR_RATIO, MIN_COVERAGE
 
 METHODS = ("paper", "smooth")
 OFFSETS = ("z", "normal")
@@ -72,6 +83,10 @@ FOLD_RAMP = 1.5
 #: normal offset follows the face at the scale of the tissue, not of a triangle.
 NORMAL_SMOOTHING_ROUNDS = 10
 
+#: The clearance rays start this far inside the skin (mm): well above the float32
+#: rounding of Open3D's ray caster at head coordinates (about 1e-5 mm), so that a
+#: ray does not hit its own vertex's triangles, and well below any tissue depth.
+CLEARANCE_START_MM = 0.01
 
 
 @dataclass(frozen=True)
@@ -86,22 +101,30 @@ class VirtualSurface:
         Depth at each face vertex (mm): the distance from skin vertex to bone
         vertex along the offset direction.
     report : dict
-        JSON-ready: method, offset, min/max thickness with vertex, position and
-        nearest landmark, coverage, vertices whose offset was turned towards -z.
+        JSON-ready: method, offset, min/max thickness (inside the landmarks' hull
+        when there is a region) with vertex, position and
+        nearest landmark, coverage, vertices whose offset was turned towards -z,
+        vertices whose depth was clamped, the region.
     warnings : tuple of str
+    region : TissueRegion, optional
+        Where the layer is (None: the whole face).
     """
 
     surface: Surface
     thickness_mm: np.ndarray
     report: dict = field(default_factory=dict)
     warnings: tuple = ()
+    region: TissueRegion | None = None
 
 
-def vertex_normals(surface: Surface) -> np.ndarray:
+def vertex_normals(surface: Surface, at: np.ndarray | None = None) -> np.ndarray:
     """(n, 3) float64: unit area-weighted vertex normals, oriented so that most
-    point towards +z (anterior for a face); +z where a vertex has none."""
+    point towards +z (anterior for a face), or, with ``at`` (vertex indices,
+    such as those nearest to the landmarks), so that those do (a closed head's
+    normals sum to zero); +z where a vertex has none."""
     normals = area_weighted_normals(surface.points, surface.triangles)
-    if surface.triangle_normals()[:, 2].sum() < 0:
+    facing = normals[at, 2].sum() if at is not None else surface.triangle_normals()[:, 2].sum()
+    if facing < 0:
         normals = -normals
     normals[~normals.any(axis=1)] = (0.0, 0.0, 1.0)
     return normals
@@ -128,15 +151,19 @@ class VirtualSurfaceBuilder:
         depths are ignored here (pass depths to :meth:`evaluate`).
     method : {"paper", "smooth"}
     offset : {"z", "normal"}
+    region_margin_mm : float, optional
+        Keep the depth to the landmarks' hull, tapering to zero over this
+        margin (:func:`mesher.tissue_region.landmark_region`); None: the whole face.
 
     Raises
     ------
     ParameterError
-        Unknown method or offset, fewer than three landmarks, or landmarks on
-        one line in xy.
+        Unknown method or offset, fewer than three landmarks, landmarks on
+        one line in xy, or a margin that is not a positive number.
     """
 
-    def __init__(self, face: Surface, landmarks, method: str = "smooth", offset: str = "z"):
+    def __init__(self, face: Surface, landmarks, method: str = "smooth", offset: str = "z",
+                 region_margin_mm: float | None = None):
         if method not in METHODS:
             raise ParameterError(f"unknown virtual surface method {method!r}; expected one of {', '.join(METHODS)}")
         if offset not in OFFSETS:
@@ -162,6 +189,11 @@ class VirtualSurfaceBuilder:
         vertices_xy = face.points[:, :2]
         self.weights = (paper_weights(xy, vertices_xy, vertices_xy) if method == "paper"
                         else tps_weights(xy, vertices_xy))
+        from scipy.spatial import cKDTree
+
+        self._landmark_vertices = cKDTree(face.points).query(self.positions)[1]
+        self.region = (None if region_margin_mm is None
+                       else landmark_region(face.points, face.triangles, self.positions, region_margin_mm))
         self.directions = (self._smoothed_normals() if offset == "normal"
                            else np.tile([0.0, 0.0, 1.0], (face.n_points, 1)))
         self._last_fixed = None
@@ -172,6 +204,9 @@ class VirtualSurfaceBuilder:
         # folds and crossings there come from the skin itself, not from the depths.
         unit_nz = self._skin_normals[:, 2] / np.maximum(np.linalg.norm(self._skin_normals, axis=1), 1e-300)
         facing = 1.0 if self._skin_normals[:, 2].sum() >= 0 else -1.0
+        seen = self._skin_normals[np.isin(face.triangles, self._landmark_vertices).any(axis=1), 2]
+        if len(seen):
+            facing = 1.0 if seen.sum() >= 0 else -1.0
         self._steep = facing * unit_nz < 1.0 / np.sqrt(1.0 + STEEP_SKIN_SLOPE ** 2)
         self._skin_folded_vertex = np.zeros(face.n_points, bool)
         self._skin_folded_vertex[face.triangles[self._steep]] = True
@@ -197,6 +232,8 @@ class VirtualSurfaceBuilder:
         field_mm = self.weights @ depths
         if self.method == "smooth":
             field_mm = np.clip(field_mm, depths.min(), depths.max())
+        if self.region is not None:
+            field_mm = field_mm * self.region.taper
         return np.maximum(field_mm, 0.0)
 
     def evaluate(self, depths, warm: bool = False) -> VirtualSurface:
@@ -213,7 +250,8 @@ class VirtualSurfaceBuilder:
         Raises
         ------
         SurfaceError
-            The offset surface folds or crosses the skin and cannot be fixed.
+            The offset surface folds and cannot be fixed (crossings are
+            clamped, never refused).
         """
         depth = self.depth_field(depths)
         notes = []
@@ -221,8 +259,8 @@ class VirtualSurfaceBuilder:
         fixed = self._last_fixed.copy() if (warm and self._last_fixed is not None) else np.zeros(self.face.n_points, bool)
         if fixed.any():
             lateral = self._lateral_fraction(fixed, depth)
-        bone = self._offset(depth, lateral)
-        folds, crossing = self._problems(bone)
+        bone, clearance = self._bone(depth, lateral)
+        folds, crossing = self._problems(bone, depth, clearance)
         rounds = 0
         while self.offset == "normal" and rounds < FOLD_FIX_ROUNDS:
             bad = np.zeros(self.face.n_points, bool)
@@ -233,8 +271,8 @@ class VirtualSurfaceBuilder:
             rounds += 1
             fixed |= bad
             lateral = self._lateral_fraction(fixed, depth)
-            bone = self._offset(depth, lateral)
-            folds, crossing = self._problems(bone)
+            bone, clearance = self._bone(depth, lateral)
+            folds, crossing = self._problems(bone, depth, clearance)
         self._last_fixed = fixed
         if folds.any():
             where = self.face.points[self.face.triangles[np.flatnonzero(folds)[0], 0]]
@@ -244,13 +282,13 @@ class VirtualSurfaceBuilder:
                 f"{self.offset} offset towards -z; reduce the depths there or use offset 'z'"
             )
         inherited = crossing & self._skin_folded_vertex
-        if (crossing & ~self._skin_folded_vertex).any():
-            bad = np.flatnonzero(crossing & ~self._skin_folded_vertex)
-            where = self.face.points[bad[0]]
-            raise SurfaceError(
-                f"the virtual surface crosses the skin at {len(bad)} vertices (first near "
-                f"({where[0]:.1f}, {where[1]:.1f}, {where[2]:.1f}) mm); reduce the depths there"
-            )
+        # Never through the skin: at most half way to the skin on the other side.
+        clamped = (depth > 0.5 * clearance) & ~self._skin_folded_vertex
+        typed_depth = depth
+        if clamped.any():
+            depth = np.where(clamped, 0.5 * clearance, depth)
+            bone = self._bone(depth, lateral)[0]
+            notes.append(self._clamp_note(clamped, typed_depth - depth))
         if inherited.any():
             notes.append(
                 f"{int(inherited.sum())} bone vertices lie above the skin along z where the skin itself "
@@ -262,7 +300,7 @@ class VirtualSurfaceBuilder:
                 f"the normal offset of {turned} of {self.face.n_points} vertices was turned towards -z "
                 f"(to pure -z at {int((lateral == 0).sum())}) so that the virtual surface does not fold"
             )
-        if self.coverage < MIN_COVERAGE:
+        if self.region is None and self.coverage < MIN_COVERAGE:
             notes.append(
                 f"the landmarks cover {100 * self.coverage:.0f}% of the face's projected area (expected at least "
                 f"{100 * MIN_COVERAGE:.0f}%); the depths elsewhere are extrapolated"
@@ -274,8 +312,11 @@ class VirtualSurfaceBuilder:
                           source=None, units="mm")
         depth.setflags(write=False)
         report = self._report(depth, lateral, inherited)
+        report["clamped"] = self._clamp_report(clamped, typed_depth - depth)
+        if self.region is not None:
+            report["region"] = self.region.describe()
         report["warnings"] = list(notes)
-        return VirtualSurface(surface, depth, report, tuple(notes))
+        return VirtualSurface(surface, depth, report, tuple(notes), self.region)
 
     def _lateral_fraction(self, fixed: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """(n,) float64 in [0, 1]: how much of the normal's lateral (xy) part each
@@ -287,44 +328,72 @@ class VirtualSurfaceBuilder:
         distance = cKDTree(self.face.points[fixed]).query(self.face.points)[0]
         return np.clip(distance / (FOLD_RAMP * max(float(depth.max()), 1e-9)), 0.0, 1.0)
 
-    def _offset(self, depth: np.ndarray, lateral: np.ndarray) -> np.ndarray:
+    def _bone(self, depth: np.ndarray, lateral: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Bone vertices (n, 3) mm and each skin vertex's clearance (n,) mm along its offset direction."""
         directions = self.directions
         if (lateral < 1).any():
             mixed = np.column_stack([lateral[:, None] * directions[:, :2], directions[:, 2:]])
             directions = mixed / np.linalg.norm(mixed, axis=1, keepdims=True)
-        return self.face.points - depth[:, None] * directions
+        return self.face.points - depth[:, None] * directions, self._clearance(directions, depth)
 
-    def _problems(self, bone: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(folded triangles (m,) bool, bone vertices above the skin (n,) bool)."""
+    def _problems(self, bone: np.ndarray, depth: np.ndarray, clearance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(folded triangles (m,) bool, vertices whose offset passes through the skin (n,) bool)."""
+        crossing = depth >= clearance
         if self.offset == "z":
-            # A z offset keeps every xy projection: no folds, and a bone vertex lies below
-            # its own skin vertex; only skin overhangs can put it above other skin.
-            n = self.face.n_points
-            crossing = self._crossing(bone) if self._skin_folded_vertex.any() else np.zeros(n, bool)
+            # A z offset keeps every xy projection: no folds.
             return np.zeros(self.face.n_triangles, bool), crossing
         # The mesher sees the bone along z: it must stay a height field with the
         # skin's orientation in xy (a flip there is a fold of the offset surface).
         xy_area = _xy_signed_area(bone[self.face.triangles])
         folded = ~self._steep & (np.sign(xy_area) != np.sign(self._skin_xy_area))
-        return folded, self._crossing(bone)
+        return folded, crossing
 
-    def _crossing(self, bone: np.ndarray) -> np.ndarray:
-        """(n,) bool: bone vertices with skin below them along z (bone above skin)."""
+    def _clearance(self, directions: np.ndarray, depth: np.ndarray) -> np.ndarray:
+        """(n,) float64: distance (mm) from each skin vertex along minus its offset
+        direction to the next skin; inf where there is none (or the vertex does not move)."""
         import open3d as o3d
 
+        clearance = np.full(self.face.n_points, np.inf)
+        moved = np.flatnonzero(depth > 0)
+        if len(moved) == 0:
+            return clearance
         if self._scene is None:
             self._scene = o3d.t.geometry.RaycastingScene()
             self._scene.add_triangles(o3d.core.Tensor(self.face.points.astype(np.float32)),
                                       o3d.core.Tensor(self.face.triangles.astype(np.uint32)))
-        moved = np.linalg.norm(bone - self.face.points, axis=1) > RAY_START_MM
-        rays = np.zeros((len(bone), 6), np.float32)
-        rays[:, :3] = bone - [0.0, 0.0, RAY_START_MM * 10]
-        rays[:, 5] = -1.0
-        hit = self._scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy()
-        return np.isfinite(hit) & moved
+        inward = -directions[moved]
+        rays = np.hstack([self.face.points[moved] + CLEARANCE_START_MM * inward, inward]).astype(np.float32)
+        hit = self._scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64) + CLEARANCE_START_MM
+        clearance[moved] = hit
+        return clearance
+
+    def _clamp_note(self, clamped: np.ndarray, reduction: np.ndarray) -> str:
+        """The warning of clamped vertices: count, largest reduction and the landmarks they are near."""
+        near = self._clamp_report(clamped, reduction)["near_landmarks"]
+        listed = ", ".join(f"{name} ({count})" for name, count in list(near.items())[:5])
+        return (f"the depth of {int(clamped.sum())} skin vertices was clamped to half their distance to the skin on "
+                f"the other side (by up to {float(reduction.max()):.1f} mm), so that the virtual surface stays "
+                f"inside the body; nearest landmarks: {listed}")
+
+    def _clamp_report(self, clamped: np.ndarray, reduction: np.ndarray) -> dict:
+        """JSON-ready: clamped vertices, largest reduction (mm), count per nearest landmark (most first)."""
+        if not clamped.any():
+            return {"vertices": 0, "max_reduction_mm": 0.0, "near_landmarks": {}}
+        counts = np.bincount(self._nearest_landmark()[clamped], minlength=len(self.names))
+        order = np.argsort(-counts, kind="stable")
+        return {"vertices": int(clamped.sum()), "max_reduction_mm": float(reduction.max()),
+                "near_landmarks": {self.names[i]: int(counts[i]) for i in order if counts[i]}}
+
+    def _nearest_landmark(self) -> np.ndarray:
+        """(n,) int64: index of the landmark nearest to each face vertex."""
+        from scipy.spatial import cKDTree
+
+        if self._nearest is None:
+            self._nearest = cKDTree(self.positions).query(self.face.points)[1]
+        return self._nearest
 
     def _smoothed_normals(self) -> np.ndarray:
-        normals = vertex_normals(self.face)
+        normals = vertex_normals(self.face, self._landmark_vertices)
         for _ in range(NORMAL_SMOOTHING_ROUNDS):
             normals = np.column_stack([self._smooth(normals[:, k]) for k in range(3)])
             normals /= np.linalg.norm(normals, axis=1, keepdims=True)
@@ -341,16 +410,18 @@ class VirtualSurfaceBuilder:
         return total / np.maximum(count, 1)
 
     def _report(self, depth: np.ndarray, lateral: np.ndarray, inherited: np.ndarray) -> dict:
-        from scipy.spatial import cKDTree
-
-        if self._nearest is None:
-            self._nearest = cKDTree(self.positions).query(self.face.points)[1]
+        nearest = self._nearest_landmark()
 
         def at(index):
             return {"vertex": int(index), "position_mm": [float(v) for v in self.face.points[index]],
-                    "nearest_landmark": self.names[int(self._nearest[index])]}
+                    "nearest_landmark": self.names[int(nearest[index])]}
 
-        low, high = int(np.argmin(depth)), int(np.argmax(depth))
+        # With a region, the figures of the part at full depth (the taper thins by design).
+        within = (np.flatnonzero(self.region.taper == 1.0) if self.region is not None
+                  else np.arange(len(depth)))
+        if len(within) == 0:
+            within = np.arange(len(depth))
+        low, high = within[np.argmin(depth[within])], within[np.argmax(depth[within])]
         return {
             "method": self.method,
             "offset": self.offset,
@@ -359,7 +430,7 @@ class VirtualSurfaceBuilder:
             "min_at": at(low),
             "max_thickness_mm": float(depth[high]),
             "max_at": at(high),
-            "mean_thickness_mm": float(depth.mean()),
+            "mean_thickness_mm": float(depth[within].mean()),
             "coverage": float(self.coverage),
             "turned_vertices": int((lateral < 1).sum()),
             "overhang_vertices": int(inherited.sum()),
@@ -372,7 +443,8 @@ def _xy_signed_area(corners: np.ndarray) -> np.ndarray:
     return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
 
 
-def virtual_surface(face: Surface, landmarks, method: str = "smooth", offset: str = "z") -> VirtualSurface:
+def virtual_surface(face: Surface, landmarks, method: str = "smooth", offset: str = "z",
+                    region_margin_mm: float | None = None) -> VirtualSurface:
     """The virtual (bone) surface of a face and landmarks with depths.
 
     Parameters
@@ -383,9 +455,11 @@ def virtual_surface(face: Surface, landmarks, method: str = "smooth", offset: st
         At least three landmarks on ``face``, not on one line in xy.
     method : {"paper", "smooth"}
     offset : {"z", "normal"}
+    region_margin_mm : float, optional
+        Keep the layer to the landmarks' hull grown by this (mm); None: the whole face.
 
     Returns
     -------
     VirtualSurface
     """
-    return VirtualSurfaceBuilder(face, landmarks, method, offset).evaluate(landmarks.depths)
+    return VirtualSurfaceBuilder(face, landmarks, method, offset, region_margin_mm).evaluate(landmarks.depths)

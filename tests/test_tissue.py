@@ -75,7 +75,9 @@ def test_mesh_has_named_sets_and_positive_wedges(tissue):
     # The paper's face model density: 29,164 wedges (grid 5 mm, 1 mm layers here).
     assert 20000 < mesh.n_cells < 40000
     assert tissue.report["virtual"]["max_thickness_mm"] == pytest.approx(18.0)
-    assert tissue.report["virtual"]["min_thickness_mm"] == pytest.approx(2.5)
+    # Inside the landmarks' hull the spline stays within the landmark depths;
+    # the thinnest landmark (2.5 mm) sits between vertices.
+    assert tissue.report["virtual"]["min_thickness_mm"] == pytest.approx(2.5, abs=0.01)
 
 
 def test_layer_thickness_at_each_landmark_equals_its_depth(face):

@@ -42,6 +42,8 @@ SETTINGS = {
             'max_squish': {'flag': '--max-squish', 'metavar': 'Q', 'help': 'leave out cells beyond this Fluent squish', 'parse': 'positive_float', 'choices': None, 'default': '0.95'},
             'method': {'flag': '--method', 'metavar': None, 'help': "virtual surface: the paper's Delaunay interpolation or a thin-plate spline", 'parse': None, 'choices': ('paper', 'smooth'), 'default': 'smooth'},
             'offset': {'flag': '--offset', 'metavar': None, 'help': 'apply depths along -z (the paper) or along the skin normal', 'parse': None, 'choices': ('z', 'normal'), 'default': 'z'},
+            'tissue_region': {'flag': '--tissue-region', 'metavar': None, 'help': "the layer under the landmarks' hull and a margin, or under the whole face", 'parse': None, 'choices': ('landmarks', 'whole'), 'default': 'landmarks'},
+            'region_margin_mm': {'flag': '--region-margin', 'metavar': 'MM', 'help': "the depth tapers to zero over this margin around the landmarks' hull", 'parse': 'positive_float', 'choices': None, 'default': '10 mm'},
         },
         'shown': {
             'layers': 'layers at most 1 mm',

@@ -18,7 +18,8 @@ ORDER = 20
 
 
 #: TissueSettings fields with a flag of their own.
-FLAGGED = ("grid_mm", "method", "offset", "min_thickness_mm", "max_cell_skewness", "max_aspect_ratio", "max_squish")
+FLAGGED = ("grid_mm", "method", "offset", "tissue_region", "region_margin_mm", "min_thickness_mm", "max_cell_skewness",
+           "max_aspect_ratio", "max_squish")
 
 
 def add_arguments(parser) -> None:

@@ -1,0 +1,162 @@
+"""The tissue region (issue 16, item 1): the layer where the landmarks are, on a whole head too.
+
+A bust-like case: the whole NIOSH medium head (closed, skull, neck and ears),
+with the same landmarks as the face crop of ``test_tissue``. Before the region,
+the virtual surface was refused on it ("crosses the skin at 31 vertices").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import shared_data_path
+from judges import checkmesh
+from mesher.cli import main
+from mesher.errors import ParameterError
+from mesher.export import write_mesh
+from mesher.landmark_io import write_landmarks
+from mesher.landmarks import LandmarkSet, landmark_on_surface
+from mesher.surface import surface_from_arrays
+from mesher.surface_io import read_surface
+from mesher.tissue import mesh_tissue, tissue_settings
+from mesher.tissue_region import distance_outside, landmark_region
+from mesher.virtual import virtual_surface
+from synthetic import grid_points, grid_triangles
+from test_tissue import THICKNESS_TOLERANCE_MM, niosh_landmarks, z_on
+
+
+@pytest.fixture(scope="module")
+def head():
+    return read_surface(shared_data_path() / "headforms" / "niosh_medium_20k.stl")
+
+
+@pytest.fixture(scope="module")
+def head_landmarks(head):
+    return niosh_landmarks(head)
+
+
+def _plane(size=100.0, n=51, z=0.0, flip=False):
+    points = grid_points(size, n, z=z)
+    triangles = grid_triangles(n - 1, n - 1)
+    return points, triangles[:, ::-1] if flip else triangles
+
+
+def _marks_on(surface, xy, depth):
+    """Landmarks dropped onto a surface at (x, y), all of one depth."""
+    from mesher.surface_points import drop_onto_surface
+
+    tri, bary, _ = drop_onto_surface(surface, [tuple(p) for p in xy])
+    return LandmarkSet(tuple(landmark_on_surface(surface, f"m{k}", t, b, depth) for k, (t, b) in enumerate(zip(tri, bary))))
+
+
+# ------------------------------------------------------------------ geometry
+
+def test_distance_outside_a_convex_polygon_is_zero_inside_and_exact_outside():
+    square = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
+    points = np.array([[5.0, 5.0], [0.0, 0.0], [13.0, 5.0], [5.0, -2.0], [13.0, 14.0], [-3.0, -4.0]])
+    np.testing.assert_allclose(distance_outside(points, square), [0, 0, 3, 2, 5, 5])
+
+
+def test_taper_is_one_in_the_hull_zero_beyond_the_margin_and_monotone_between():
+    points, triangles = _plane()
+    marks = np.array([[-20.0, -20.0, 0.0], [20.0, -20.0, 0.0], [20.0, 20.0, 0.0], [-20.0, 20.0, 0.0]])
+    region = landmark_region(points, triangles, marks, margin_mm=10.0)
+    d = distance_outside(points[:, :2], region.hull_xy)
+    assert (region.taper[d == 0] == 1.0).all()
+    assert (region.taper[d >= 10.0] == 0.0).all()
+    ring = (d > 0) & (d < 10.0)
+    order = np.argsort(d[ring])
+    assert (np.diff(region.taper[ring][order]) <= 1e-12).all() and (region.taper[ring] > 0).all()
+    assert region.bounds_xy().tolist() == [[-30.0, -30.0], [30.0, 30.0]]
+    with pytest.raises(ParameterError, match="margin"):
+        landmark_region(points, triangles, marks, margin_mm=0.0)
+
+
+def test_region_leaves_skin_behind_the_face_alone(head, head_landmarks):
+    region = landmark_region(head.points, head.triangles, head_landmarks.positions)
+    depth_taken = region.taper > 0
+    # The back of the head (same x, y as the face) keeps its skin; the region
+    # ends on the sides of the jaw, where the skin turns away from +z.
+    assert not depth_taken[head.points[:, 2] < -40].any()
+    assert depth_taken[head.points[:, 2] > 60].sum() > 1000
+
+
+# ------------------------------------------------------------------ crossings
+
+def test_depth_through_a_thin_part_is_clamped_to_half_way_and_reported():
+    # A 4 mm plate: two parallel sheets; 6 mm of tissue under the top one would leave through the bottom.
+    top, tri = _plane(z=0.0)
+    bottom, _ = _plane(z=-4.0, flip=True)
+    plate = surface_from_arrays(np.vstack([top, bottom]), np.vstack([tri, tri[:, ::-1] + len(top)]), name="plate")
+    marks = _marks_on(plate, [(-20, -20), (20, -20), (20, 20), (-20, 20)], 6.0)
+    virtual = virtual_surface(plate, marks, "smooth", "z", region_margin_mm=10.0)
+    inside = virtual.region.taper == 1.0
+    assert inside.sum() > 100
+    np.testing.assert_allclose(virtual.thickness_mm[inside], 2.0, atol=1e-4)
+    clamped = virtual.report["clamped"]
+    assert clamped["vertices"] >= inside.sum() and clamped["max_reduction_mm"] == pytest.approx(4.0, abs=1e-4)
+    assert set(clamped["near_landmarks"]) == {"m0", "m1", "m2", "m3"}
+    assert any("clamped to half" in w for w in virtual.warnings)
+    # The bottom sheet is not under the landmarks: it keeps its place.
+    np.testing.assert_array_equal(virtual.surface.points[len(top):], plate.points[len(top):])
+
+
+# ------------------------------------------------------------------ the whole head
+
+@pytest.mark.parametrize("offset", ["z", "normal"])
+def test_whole_head_meshes_under_the_landmarks_only(head, head_landmarks, offset):
+    result = mesh_tissue(head, head_landmarks, tissue_settings(grid_mm=2.0), method="smooth", offset=offset)
+    mesh = result.mesh
+    assert set(mesh.face_sets) == {"bone", "skin", "lateral"}
+    assert (mesh.cell_volumes() > 0).all() and mesh.n_cells > 50000
+    region = result.virtual.region
+    hull_distance = distance_outside(mesh.points[:, :2], region.hull_xy)
+    corners = head.points[head.triangles[region.triangles]]
+    longest_edge = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max()
+    # The skin is cut at the triangles touching the taper: at most one of them past it.
+    assert hull_distance.max() <= region.margin_mm + longest_edge
+    assert mesh.points[:, 2].min() > -40  # nothing behind the face
+    assert result.report["virtual"]["region"]["margin_mm"] == 10.0
+    if offset == "z":
+        marks = head_landmarks
+        with np.errstate(invalid="ignore"):
+            thickness = (z_on(mesh.points, mesh.face_nodes("skin")[0], marks.positions[:, :2])
+                         - z_on(mesh.points, mesh.face_nodes("bone")[0], marks.positions[:, :2]))
+        meshed = np.isfinite(thickness)
+        assert meshed.sum() >= len(marks) - 1, dict(zip(marks.names, meshed))
+        error = np.abs(thickness[meshed] - marks.depths[meshed])
+        assert error.max() < THICKNESS_TOLERANCE_MM, dict(zip(np.array(marks.names)[meshed], error.round(2)))
+
+
+@pytest.mark.judge
+def test_whole_head_tissue_passes_checkmesh(head, head_landmarks, tmp_path):
+    result = mesh_tissue(head, head_landmarks, tissue_settings(), method="smooth", offset="z")
+    write_mesh(result.mesh, tmp_path / "head.msh", fmt="gmsh22")
+    check = checkmesh(tmp_path / "head.msh", "gmshToFoam", tmp_path / "case")
+    assert check.ok, check.text[-3000:]
+
+
+def test_whole_face_region_is_the_old_behaviour_on_a_crop():
+    face = read_surface(shared_data_path() / "headforms" / "niosh_medium_20k_face.stl")
+    marks = niosh_landmarks(face)
+    whole = mesh_tissue(face, marks, tissue_settings(tissue_region="whole"))
+    region = mesh_tissue(face, marks, tissue_settings())
+    assert "region" not in whole.report["virtual"]
+    # The region keeps the layer to the landmarks: a smaller mesh on the crop.
+    assert region.mesh.n_cells < whole.mesh.n_cells
+
+
+def test_cli_region_flags(head, head_landmarks, tmp_path, capsys):
+    marks = tmp_path / "marks.csv"
+    write_landmarks(head_landmarks, marks)
+    head_file = str(shared_data_path() / "headforms" / "niosh_medium_20k.stl")
+    out = tmp_path / "head.vtu"
+    assert main(["tissue", head_file, str(marks), "-o", str(out), "--region-margin", "5"]) == 0 and out.is_file()
+    capsys.readouterr()
+    bad = tmp_path / "bad.vtu"
+    with pytest.raises(SystemExit) as stop:
+        main(["tissue", head_file, str(marks), "-o", str(bad), "--region-margin", "0"])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "region-margin" in err and not bad.exists()
