@@ -309,8 +309,11 @@ class Panel:
         placed = len(state.placed_landmarks())
         text = state.virtual_message
         if state.virtual is not None:
+            report = state.virtual.report or {}
             t = np.asarray(state.virtual.thickness_mm, float)
-            text = f"virtual surface from {placed} landmarks: {np.nanmin(t):.1f} to {np.nanmax(t):.1f} mm"
+            low, high = report.get("min_thickness_mm", np.nanmin(t)), report.get("max_thickness_mm", np.nanmax(t))
+            where = " in the landmarks' region" if "region" in report else ""
+            text = f"virtual surface from {placed} landmarks: {low:.1f} to {high:.1f} mm{where}"
             warnings = list(getattr(state.virtual, "warnings", ()) or ())
             if warnings:
                 # One line of it; the whole text is in the tooltip.
