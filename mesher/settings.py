@@ -308,6 +308,15 @@ class TissueSettings(MeshSettings):
         if tuple(self.surface_names) != TISSUE_SURFACE_NAMES:
             raise ParameterError(f"surface names {self.surface_names!r}; the tissue layer's are {TISSUE_SURFACE_NAMES}")
 
+    @classmethod
+    def from_dict(cls, data: dict, where: str = "settings"):
+        """As :meth:`_Settings.from_dict`; a full dict written before the tissue
+        region existed (it has ``offset`` but no ``tissue_region``) meshed the
+        whole face, and rebuilds so."""
+        if isinstance(data, dict) and "offset" in data and "tissue_region" not in data:
+            data = {**data, "tissue_region": "whole"}
+        return super().from_dict(data, where)
+
     def region_margin(self) -> float | None:
         """The margin of the landmarks' region (mm), or None for the whole face."""
         return self.region_margin_mm if self.tissue_region == "landmarks" else None

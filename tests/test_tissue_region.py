@@ -160,3 +160,13 @@ def test_cli_region_flags(head, head_landmarks, tmp_path, capsys):
     assert stop.value.code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "region-margin" in err and not bad.exists()
+
+
+def test_sessions_from_before_the_region_rebuild_the_whole_face():
+    from mesher.settings import TissueSettings
+
+    old = TissueSettings().as_dict()
+    del old["tissue_region"], old["region_margin_mm"]
+    assert TissueSettings.from_dict(old).tissue_region == "whole"
+    assert TissueSettings.from_dict(TissueSettings().as_dict()).tissue_region == "landmarks"
+    assert TissueSettings.from_dict({"grid_mm": 2.0}).tissue_region == "landmarks"
