@@ -247,6 +247,33 @@ def area_weighted_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarr
     return np.divide(normals, length, out=np.zeros_like(normals), where=length > 0)
 
 
+def facing_sign(points: np.ndarray, triangles: np.ndarray, at: np.ndarray | None = None) -> float:
+    """+1.0 if the triangles' winding makes the surface face +z, else -1.0.
+
+    Judged at the vertices ``at`` (e.g. those nearest to a face's landmarks) or,
+    without them, over the whole surface. A closed head's normals sum to zero, so
+    only such vertices tell which side of it is anterior.
+
+    Parameters
+    ----------
+    points : (n, 3) float64
+    triangles : (m, 3) int
+    at : (k,) int, optional
+    """
+    if at is None:
+        p = np.asarray(points, dtype=np.float64)
+        t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+        facing = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])[:, 2].sum()
+    else:
+        facing = area_weighted_normals(points, triangles)[at, 2].sum()
+    return 1.0 if facing >= 0 else -1.0
+
+
+def facing_vertex_normals(points: np.ndarray, triangles: np.ndarray, at: np.ndarray | None = None) -> np.ndarray:
+    """(n, 3) float64: :func:`area_weighted_normals` turned by :func:`facing_sign` to face +z."""
+    return facing_sign(points, triangles, at) * area_weighted_normals(points, triangles)
+
+
 #: Odd 64-bit multipliers (splitmix64's and xxHash's) that mix a weld key's three integers into one.
 _KEY_MIX = np.array([0x9E3779B97F4A7C15, 0xC2B2AE3D27D4EB4F, 0x165667B19E3779F9], dtype=np.uint64)
 

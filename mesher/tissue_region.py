@@ -8,6 +8,12 @@ the projection (xy), grown by ``margin_mm``. Inside the hull every depth is the
 interpolated one; across the margin it tapers smoothly to zero (the paper
 closes its layer the same way, with four zero-depth points at the corners of
 the face); beyond, the bone is the skin and nothing is meshed.
+
+The hull is a region of the projection, and a closed head has skin behind the
+face at the same (x, y): the region is only the part of the surface inside it
+that faces +z and is joined to the landmarks through such vertices, grown by
+``GROW_RINGS`` rings of neighbours (the overhangs under the nose, which face
+-z, lie within them), so the back of the head keeps its skin.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ParameterError
-from .surface import area_weighted_normals
+from .surface import facing_vertex_normals
 
 #: Where the tissue layer is: ``"landmarks"`` (hull + margin) or ``"whole"`` (the whole face).
 TISSUE_REGIONS = ("landmarks", "whole")
@@ -52,10 +58,6 @@ class TissueRegion:
     margin_mm: float
     taper: np.ndarray
     triangles: np.ndarray
-
-    def bounds_xy(self) -> np.ndarray:
-        """(2, 2) float64: ``[[xmin, ymin], [xmax, ymax]]`` of the hull grown by the margin (mm)."""
-        return np.array([self.hull_xy.min(axis=0) - self.margin_mm, self.hull_xy.max(axis=0) + self.margin_mm])
 
     def describe(self) -> dict:
         """JSON-ready: margin, hull area (mm^2), vertices at full depth and in the taper."""
@@ -141,13 +143,9 @@ def landmark_region(points: np.ndarray, triangles: np.ndarray, landmarks: np.nda
     hull = convex_hull_xy(landmarks[:, :2])
     u = np.clip(1.0 - distance_outside(points[:, :2], hull) / margin_mm, 0.0, 1.0)
     # Only the +z-facing surface connected to the landmarks through vertices in
-    # the region, grown by a few rings.
-    # Oriented so that the skin at the landmarks faces +z (a closed head's
-    # normals sum to zero: only the landmarks tell which side is out).
+    # the region, grown by a few rings; +z as the skin at the landmarks faces.
     seeds = cKDTree(points).query(landmarks)[1]
-    normals = area_weighted_normals(points, triangles)
-    if normals[seeds, 2].sum() < 0:
-        normals = -normals
+    normals = facing_vertex_normals(points, triangles, seeds)
     inside = u > 0
     edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
     edges = edges[inside[edges].all(axis=1)]

@@ -59,7 +59,7 @@ import numpy as np
 
 from .depth_interpolation import paper_weights, tps_weights
 from .errors import ParameterError, SurfaceError
-from .surface import Surface, area_weighted_normals
+from .surface import Surface, facing_sign, facing_vertex_normals
 from .tissue_region import TissueRegion, landmark_region
 from .tolerances import MIN_THICKNESS_MM, STEEP_SKIN_SLOPE
 from .tolerances import COLLINEAR_RATIO, MIN_COVERAGE
@@ -122,10 +122,7 @@ def vertex_normals(surface: Surface, at: np.ndarray | None = None) -> np.ndarray
     point towards +z (anterior for a face), or, with ``at`` (vertex indices,
     such as those nearest to the landmarks), so that those do (a closed head's
     normals sum to zero); +z where a vertex has none."""
-    normals = area_weighted_normals(surface.points, surface.triangles)
-    facing = normals[at, 2].sum() if at is not None else surface.triangle_normals()[:, 2].sum()
-    if facing < 0:
-        normals = -normals
+    normals = facing_vertex_normals(surface.points, surface.triangles, at)
     normals[~normals.any(axis=1)] = (0.0, 0.0, 1.0)
     return normals
 
@@ -203,10 +200,7 @@ class VirtualSurfaceBuilder:
         # Steep or overhanging skin (steeper than the mesher meshes, or facing -z):
         # folds and crossings there come from the skin itself, not from the depths.
         unit_nz = self._skin_normals[:, 2] / np.maximum(np.linalg.norm(self._skin_normals, axis=1), 1e-300)
-        facing = 1.0 if self._skin_normals[:, 2].sum() >= 0 else -1.0
-        seen = self._skin_normals[np.isin(face.triangles, self._landmark_vertices).any(axis=1), 2]
-        if len(seen):
-            facing = 1.0 if seen.sum() >= 0 else -1.0
+        facing = facing_sign(face.points, face.triangles, self._landmark_vertices)
         self._steep = facing * unit_nz < 1.0 / np.sqrt(1.0 + STEEP_SKIN_SLOPE ** 2)
         self._skin_folded_vertex = np.zeros(face.n_points, bool)
         self._skin_folded_vertex[face.triangles[self._steep]] = True
@@ -284,11 +278,11 @@ class VirtualSurfaceBuilder:
         inherited = crossing & self._skin_folded_vertex
         # Never through the skin: at most half way to the skin on the other side.
         clamped = (depth > 0.5 * clearance) & ~self._skin_folded_vertex
-        typed_depth = depth
+        clamp = self._clamp_report(clamped, depth - 0.5 * clearance)
         if clamped.any():
             depth = np.where(clamped, 0.5 * clearance, depth)
             bone = self._bone(depth, lateral)[0]
-            notes.append(self._clamp_note(clamped, typed_depth - depth))
+            notes.append(_clamp_note(clamp))
         if inherited.any():
             notes.append(
                 f"{int(inherited.sum())} bone vertices lie above the skin along z where the skin itself "
@@ -312,7 +306,7 @@ class VirtualSurfaceBuilder:
                           source=None, units="mm")
         depth.setflags(write=False)
         report = self._report(depth, lateral, inherited)
-        report["clamped"] = self._clamp_report(clamped, typed_depth - depth)
+        report["clamped"] = clamp
         if self.region is not None:
             report["region"] = self.region.describe()
         report["warnings"] = list(notes)
@@ -367,21 +361,20 @@ class VirtualSurfaceBuilder:
         clearance[moved] = hit
         return clearance
 
-    def _clamp_note(self, clamped: np.ndarray, reduction: np.ndarray) -> str:
-        """The warning of clamped vertices: count, largest reduction and the landmarks they are near."""
-        near = self._clamp_report(clamped, reduction)["near_landmarks"]
-        listed = ", ".join(f"{name} ({count})" for name, count in list(near.items())[:5])
-        return (f"the depth of {int(clamped.sum())} skin vertices was clamped to half their distance to the skin on "
-                f"the other side (by up to {float(reduction.max()):.1f} mm), so that the virtual surface stays "
-                f"inside the body; nearest landmarks: {listed}")
-
     def _clamp_report(self, clamped: np.ndarray, reduction: np.ndarray) -> dict:
-        """JSON-ready: clamped vertices, largest reduction (mm), count per nearest landmark (most first)."""
+        """JSON-ready: clamped vertices, largest reduction (mm) over them, count per nearest landmark (most first).
+
+        Parameters
+        ----------
+        clamped : (n,) bool
+        reduction : (n,) float64
+            How much each vertex's depth is reduced (mm; read only where clamped).
+        """
         if not clamped.any():
             return {"vertices": 0, "max_reduction_mm": 0.0, "near_landmarks": {}}
         counts = np.bincount(self._nearest_landmark()[clamped], minlength=len(self.names))
         order = np.argsort(-counts, kind="stable")
-        return {"vertices": int(clamped.sum()), "max_reduction_mm": float(reduction.max()),
+        return {"vertices": int(clamped.sum()), "max_reduction_mm": float(reduction[clamped].max()),
                 "near_landmarks": {self.names[i]: int(counts[i]) for i in order if counts[i]}}
 
     def _nearest_landmark(self) -> np.ndarray:
@@ -435,6 +428,15 @@ class VirtualSurfaceBuilder:
             "turned_vertices": int((lateral < 1).sum()),
             "overhang_vertices": int(inherited.sum()),
         }
+
+
+def _clamp_note(clamp: dict) -> str:
+    """The warning of clamped vertices (:meth:`VirtualSurfaceBuilder._clamp_report`): count, largest
+    reduction and the landmarks they are near."""
+    listed = ", ".join(f"{name} ({count})" for name, count in list(clamp["near_landmarks"].items())[:5])
+    return (f"the depth of {clamp['vertices']} skin vertices was clamped to half their distance to the skin on "
+            f"the other side (by up to {clamp['max_reduction_mm']:.1f} mm), so that the virtual surface stays "
+            f"inside the body; nearest landmarks: {listed}")
 
 
 def _xy_signed_area(corners: np.ndarray) -> np.ndarray:

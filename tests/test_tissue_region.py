@@ -68,7 +68,6 @@ def test_taper_is_one_in_the_hull_zero_beyond_the_margin_and_monotone_between():
     ring = (d > 0) & (d < 10.0)
     order = np.argsort(d[ring])
     assert (np.diff(region.taper[ring][order]) <= 1e-12).all() and (region.taper[ring] > 0).all()
-    assert region.bounds_xy().tolist() == [[-30.0, -30.0], [30.0, 30.0]]
     with pytest.raises(ParameterError, match="margin"):
         landmark_region(points, triangles, marks, margin_mm=0.0)
 
