@@ -21,10 +21,21 @@ layered stack:
    along which the shell comes within ``gap_mm`` of the skin (or into it),
    and the side faces that reach into the shell's material at some ray
    (anywhere but near their top and bottom); air does not pass sideways across either.
-3. **Connectivity** (:func:`sealed_air`): air cells joined through faces that
-   are neither medium, nor a cap, nor on a seal edge; every component that
-   reaches the domain's exterior or outer sides is outside air, every other
-   is sealed. All sealed pieces are kept.
+3. **Cells the shell passes through** (:meth:`EdgeSamples.straddling`): where
+   a steep wall, seen nearly edge-on along z, runs between the corners of a
+   base triangle, one cell holds air on both sides of it. At the edge rays
+   of each cell, the shell's crossings above its bottom and top (a tenth
+   inside) tell whether the shell reaches into it; such a cell passes air
+   between two of its faces, or between a face and a probe (its centroid,
+   points halfway to its corners), only where the straight segment between
+   them does not cross the shell (:meth:`EdgeSamples.clear`, Open3D's ray
+   casting), and takes the zone most of its probes have (the shell's
+   material, medium, where they reach no air).
+4. **Connectivity** (:func:`sealed_air`): air cells joined through faces that
+   are neither medium, nor a cap, nor on a seal edge (and through those
+   segments inside the cells of 3); every component that reaches the
+   domain's exterior or outer sides is outside air, every other is sealed.
+   All sealed pieces are kept.
 """
 
 from __future__ import annotations
@@ -103,6 +114,15 @@ class _CrossingsAbove:
 #: all of it but a tenth at either end, where the face meets the interfaces above and below.
 FACE_SPAN = (0.1, 0.9)
 
+#: Where the probes of a straddling cell lie between its centroid and each corner (shares of the way).
+PROBE_SHARES = (0.5,)
+
+#: Direction of the parity rays of :meth:`EdgeSamples.inside`: +z, tilted off the axes.
+PARITY_TILT = np.array([0.0123, 0.0071, 1.0])
+
+#: Length left out at either end of a segment by :meth:`EdgeSamples.clear` (mm): float32 rounding.
+SEGMENT_INSET_MM = 1e-3
+
 
 @dataclass(frozen=True)
 class EdgeSamples:
@@ -122,6 +142,10 @@ class EdgeSamples:
         The ray finds the shell within ``gap_mm`` of the skin, or inside the head.
     closed : bool
         The shell has material sides (a closed shell): inside is an odd number of crossings above.
+    shell_surface : ((n, 3) float64, (m, 3) int64), optional
+        The shell's points (local frame, mm) and triangles, for :meth:`clear`.
+    n_nodes : int
+        Nodes of the footprint (the ``p`` of the keys).
     """
 
     keys: np.ndarray
@@ -130,6 +154,8 @@ class EdgeSamples:
     shell: object
     touches: np.ndarray
     closed: bool
+    shell_surface: tuple | None = None
+    n_nodes: int = 0
 
     @functools.cached_property
     def _shell_above(self) -> _CrossingsAbove:
@@ -138,6 +164,103 @@ class EdgeSamples:
     def seal_keys(self) -> np.ndarray:
         """(k,) int64: sorted keys of the edges along which the shell touches the skin."""
         return self.keys[self.touches[self.query].any(axis=1)]
+
+    def straddling(self, corner_nodes: np.ndarray, corner_levels: np.ndarray) -> np.ndarray:
+        """(a, n) bool: cells the shell passes through, seen at the rays along their base edges.
+
+        At every sample ray of a triangle's sampled edges, the cell of layer
+        ``k`` spans the heights between its bottom and top level
+        (:data:`FACE_SPAN` of it). The shell passes through the cell when a
+        crossing lies in that span at some ray, or when the number of
+        crossings above its bottom, above its top or below its bottom is not
+        the same at all of the triangle's rays: then the shell may cross a
+        level face (or ends beneath; the segments of :meth:`clear` decide).
+
+        Parameters
+        ----------
+        corner_nodes : (a, 3) int64
+            Footprint nodes of each base triangle's corners.
+        corner_levels : (a, 3, n + 1) float64
+            Node levels (mm) of the columns at the corners.
+        """
+        a, n = len(corner_nodes), corner_levels.shape[2] - 1
+        out = np.zeros((a, n), dtype=bool)
+        if len(self.keys) == 0 or a == 0:
+            return out
+        p = self.n_nodes
+        first, last = FACE_SPAN
+        reference = np.full((a, 3, n), -1, dtype=np.int64)
+        below_all = np.full(1, self._shell_above.low - 1.0)
+        for j in range(3):
+            u, v = corner_nodes[:, j], corner_nodes[:, (j + 1) % 3]
+            keys = np.minimum(u, v) * p + np.maximum(u, v)
+            at = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
+            rows = np.flatnonzero(self.keys[at] == keys)
+            if len(rows) == 0:
+                continue
+            swap = (u > v)[rows]
+            small = np.where(swap[:, None], corner_levels[rows, (j + 1) % 3], corner_levels[rows, j])
+            large = np.where(swap[:, None], corner_levels[rows, j], corner_levels[rows, (j + 1) % 3])
+            for k, t in enumerate(self.fractions):
+                level = (1 - t) * small + t * large
+                bottom, top = level[:, :-1], level[:, 1:]
+                query = self.query[at[rows], k]
+                total = self._shell_above(query, np.broadcast_to(below_all, query.shape))[:, None]
+                query = np.broadcast_to(query[:, None], bottom.shape).ravel()
+                low = self._shell_above(query, (bottom + first * (top - bottom)).ravel()).reshape(bottom.shape)
+                high = self._shell_above(query, (bottom + last * (top - bottom)).ravel()).reshape(bottom.shape)
+                counts = np.stack([low, high, total - low], axis=1)  # above the bottom, above the top, below the bottom
+                seen = reference[rows]
+                seen = np.where(seen < 0, counts, seen)
+                reference[rows] = seen
+                out[rows] |= (low != high) | (counts != seen).any(axis=1)
+        return out
+
+    @functools.cached_property
+    def _scene(self):
+        import open3d as o3d
+
+        points, triangles = self.shell_surface
+        scene = o3d.t.geometry.RaycastingScene()
+        scene.add_triangles(o3d.core.Tensor(np.asarray(points, dtype=np.float32)),
+                            o3d.core.Tensor(np.asarray(triangles, dtype=np.uint32)))
+        return scene
+
+    def clear(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+        """(k,) bool: the segments from ``start`` to ``end`` (mm, local frame) do not cross the shell.
+
+        The first and last :data:`SEGMENT_INSET_MM` of each segment are left
+        out (its ends may lie on the shell's surface, to float32 rounding).
+        """
+        if len(start) == 0:
+            return np.zeros(0, dtype=bool)
+        import open3d as o3d
+
+        from .threads import pool_size
+
+        direction = end - start
+        length = np.linalg.norm(direction, axis=1)
+        unit = direction / np.maximum(length, 1e-300)[:, None]
+        rays = np.hstack([start + SEGMENT_INSET_MM * unit, unit]).astype(np.float32)
+        hit = self._scene.cast_rays(o3d.core.Tensor(rays), nthreads=pool_size(2))["t_hit"].numpy()
+        return ~(hit < length - 2 * SEGMENT_INSET_MM)
+
+    def inside(self, points: np.ndarray) -> np.ndarray:
+        """(k,) bool: points (mm, local frame) inside a closed shell's material (odd crossings above).
+
+        The rays leave almost along +z, tilted by :data:`PARITY_TILT` so
+        that none runs along the shell's edges. An open surface has no
+        material: all False.
+        """
+        if not self.closed or len(points) == 0:
+            return np.zeros(len(points), dtype=bool)
+        import open3d as o3d
+
+        from .threads import pool_size
+
+        rays = np.hstack([points, np.broadcast_to(PARITY_TILT, points.shape)]).astype(np.float32)
+        count = self._scene.count_intersections(o3d.core.Tensor(rays), nthreads=pool_size(2)).numpy()
+        return count % 2 == 1
 
     def crossed(self, keys: np.ndarray, z_low: np.ndarray, z_high: np.ndarray) -> np.ndarray:
         """(f,) bool: side faces the shell's material reaches into at some sample ray.
@@ -211,20 +334,30 @@ def sample_edges(footprint: Footprint, near: np.ndarray, head, shell, outward: i
     z_head = np.full(m, np.nan)
     has = head_hits.counts() > 0
     z_head[has] = head_hits.z[head_hits.starts()[1:][has] - 1]
-    # A shell crossing touches the skin when it lies within gap_mm of the
-    # skin's last crossing or inside the head (an odd number of head
-    # crossings above it): the rim pressed into the skin.
+    # The shell touches the skin at a ray when one of its crossings lies
+    # within gap_mm of the skin's last crossing, or when the rim is pressed
+    # into the skin: for a closed shell, the skin lies in its material (an
+    # odd number of shell crossings above it; a part buried deep in the head,
+    # such as the lower edge of an inward lip, does not touch); for an open
+    # one, a crossing lies inside the head (an odd number of head crossings above it).
     z_skin = z_head[shell_hits.query]
     near_skin = np.abs(shell_hits.z - z_skin) < gap_mm
-    inside_head = (_CrossingsAbove(head_hits)(shell_hits.query, shell_hits.z) % 2 == 1) & (shell_hits.z < z_skin)
     touches = np.zeros(m, dtype=bool)
-    touches[shell_hits.query[near_skin | inside_head]] = True
-    return EdgeSamples(keys, fractions, sample_query.reshape(len(keys), -1), shell_hits, touches, bool(outward))
+    touches[shell_hits.query[near_skin]] = True
+    if outward:
+        rays = np.flatnonzero(has)
+        touches[rays[_CrossingsAbove(shell_hits)(rays, z_head[rays]) % 2 == 1]] = True
+    else:
+        inside_head = (_CrossingsAbove(head_hits)(shell_hits.query, shell_hits.z) % 2 == 1) & (shell_hits.z < z_skin)
+        touches[shell_hits.query[inside_head]] = True
+    return EdgeSamples(keys, fractions, sample_query.reshape(len(keys), -1), shell_hits, touches, bool(outward),
+                       shell_surface=shell, n_nodes=n)
 
 
 def sealed_air(topology, air: np.ndarray, outside_seeds: np.ndarray, cap_cells: np.ndarray,
-               blocked_quads: np.ndarray | None = None) -> np.ndarray:
-    """(k,) bool: the air cells not connected to the outside.
+               blocked_quads: np.ndarray | None = None, straddling: np.ndarray | None = None,
+               points: np.ndarray | None = None, shell=None) -> tuple[np.ndarray, np.ndarray]:
+    """The air cells not connected to the outside, and those in the shell's material.
 
     Parameters
     ----------
@@ -239,33 +372,161 @@ def sealed_air(topology, air: np.ndarray, outside_seeds: np.ndarray, cap_cells: 
         Cells whose top face is a cap: no air passes from them to the cell above.
     blocked_quads : (q,) bool, optional
         Side faces no air passes (on seal edges).
+    straddling : (k,) bool, optional
+        Cells the shell passes through (:meth:`EdgeSamples.straddling`): in
+        them air passes only along segments ``clear`` finds free.
+    points : (p, 3) float64, optional
+        The mesh's nodes (local frame, mm), for the centroids of the
+        straddling cells and their faces.
+    shell : EdgeSamples, optional
+        Its :meth:`~EdgeSamples.clear` tells which segments are free and
+        :meth:`~EdgeSamples.inside` which probes lie in the material.
 
     Returns
     -------
-    (k,) bool
-        Air cells of components with no seed.
+    sealed : (k,) bool
+        Air cells of components with no seed. A straddling cell has seven
+        probes (its centroid and the points halfway to its corners), each
+        sealed, outside, or in the shell's material (reaching no whole air
+        cell); it takes the most common (ties: its centroid's).
+    enclosed : (k,) bool
+        Straddling cells whose probes lie mostly in the shell's material.
     """
     n = len(air)
-    a_parts, b_parts = [], []
-    own, nei = topology.tri_owner.astype(np.int64), topology.tri_neighbour.astype(np.int64)
-    inner = nei >= 0
-    low, high = np.minimum(own, nei)[inner], np.maximum(own, nei)[inner]
+    n_nodes, a, b, split, probes, in_material = air_graph(topology, air, cap_cells, blocked_quads, straddling,
+                                                          points, shell)
+    labels = connected_components(n_nodes, a, b)
+    outside = np.zeros(n_nodes, dtype=bool)
+    outside[labels[outside_seeds[air[outside_seeds]]]] = True
+    # A component is air only if a whole cell is in it: a probe that reaches
+    # no whole air cell lies in the shell's material.
+    body = np.zeros(n_nodes, dtype=bool)
+    body[labels[np.flatnonzero(air & ~split)]] = True
+    cell_labels = labels[:n]
+    sealed = air & ~outside[cell_labels] & body[cell_labels]
+    enclosed = np.zeros(n, dtype=bool)
+    if len(probes):
+        # A straddling cell takes the most common kind of its probes (ties: its centroid's).
+        probe_labels = labels[probes]
+        kind = np.where(outside[probe_labels], 1, np.where(body[probe_labels], 0, 2))  # 0 sealed, 1 outside, 2 material
+        kind[in_material] = 2
+        votes = np.stack([(kind == k).sum(axis=1) for k in range(3)], axis=1) * 2
+        votes[np.arange(len(kind)), kind[:, 0]] += 1
+        winner = votes.argmax(axis=1)
+        sealed[probes[:, 0]] = winner == 0
+        enclosed[probes[:, 0]] = winner == 2
+    return sealed, enclosed
+
+
+def air_graph(topology, air: np.ndarray, cap_cells: np.ndarray, blocked_quads: np.ndarray | None = None,
+              straddling: np.ndarray | None = None, points: np.ndarray | None = None,
+              shell=None) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The graph :func:`sealed_air` labels: air cells, and the faces of straddling cells.
+
+    Parameters are those of :func:`sealed_air`.
+
+    Returns
+    -------
+    n_nodes : int
+        Nodes: the ``k`` cells, then one node per open face of a straddling cell.
+    a, b : (e,) int64
+        Edges.
+    split : (k,) bool
+        The straddling air cells.
+    probes : (s, 7) int64
+        Nodes of the probes of each straddling cell (its own node first).
+    in_material : (s, 7) bool
+        The probes that lie in the shell's material (joined to nothing).
+    """
+    n = len(air)
     capped = np.zeros(n, dtype=bool)
     capped[cap_cells] = True
-    keep = air[low] & air[high] & ~(capped[low] & (high == low + 1))
-    a_parts.append(low[keep])
-    b_parts.append(high[keep])
-    own, nei = topology.quad_owner.astype(np.int64), topology.quad_neighbour.astype(np.int64)
-    inner = nei >= 0
-    keep = inner & air[own] & air[np.maximum(nei, 0)]
+    tri_own, tri_nei = topology.tri_owner.astype(np.int64), topology.tri_neighbour.astype(np.int64)
+    tri_open = tri_nei >= 0
+    low, high = np.minimum(tri_own, tri_nei), np.maximum(tri_own, tri_nei)
+    tri_open &= air[low] & air[np.maximum(high, 0)] & ~(capped[low] & (high == low + 1))
+    quad_own, quad_nei = topology.quad_owner.astype(np.int64), topology.quad_neighbour.astype(np.int64)
+    quad_open = (quad_nei >= 0) & air[quad_own] & air[np.maximum(quad_nei, 0)]
     if blocked_quads is not None:
-        keep &= ~blocked_quads
-    a_parts.append(own[keep])
-    b_parts.append(nei[keep])
-    labels = connected_components(n, np.concatenate(a_parts), np.concatenate(b_parts))
-    outside = np.zeros(n, dtype=bool)
-    outside[labels[outside_seeds[air[outside_seeds]]]] = True
-    return air & ~outside[labels]
+        quad_open &= ~blocked_quads
+    owner = np.concatenate([tri_own, quad_own])
+    neighbour = np.concatenate([tri_nei, quad_nei])
+    face_open = np.concatenate([tri_open, quad_open])
+    split = np.zeros(n, dtype=bool) if straddling is None else straddling & air
+    through = split[owner] | split[np.maximum(neighbour, 0)]
+    direct = face_open & ~through
+    a_parts, b_parts = [owner[direct]], [neighbour[direct]]
+    n_nodes = n
+    probes = np.zeros((0, 1 + len(PROBE_SHARES) * 6), dtype=np.int64)
+    in_material = np.zeros(probes.shape, dtype=bool)
+    if split.any():
+        # Faces of straddling cells are nodes of their own (numbered from n):
+        # a whole cell beside one joins it. Inside a straddling cell, free
+        # segments join its faces to each other and to its probes: its
+        # centroid (the cell's node) and points between it and its corners.
+        ported = np.flatnonzero(face_open & through)
+        face_node = n + np.arange(len(ported))
+        centre = _face_centres(topology, points, ported)
+        side_cells, side_nodes, side_centres = [], [], []
+        for side in (owner[ported], neighbour[ported]):
+            whole = ~split[side]
+            a_parts.append(side[whole])
+            b_parts.append(face_node[whole])
+            side_cells.append(side[~whole])
+            side_nodes.append(face_node[~whole])
+            side_centres.append(centre[~whole])
+        cells = np.concatenate(side_cells)
+        nodes = np.concatenate(side_nodes)
+        centres = np.concatenate(side_centres)
+        order = np.argsort(cells, kind="stable")
+        cells, nodes, centres = cells[order], nodes[order], centres[order]
+        straddlers = np.flatnonzero(split)
+        corners = _cell_corners(topology, points, straddlers)  # (s, 6, 3)
+        centroid = corners.mean(axis=1)
+        probe_at = np.concatenate([centroid[:, None]] + [(1 - t) * centroid[:, None] + t * corners
+                                                         for t in PROBE_SHARES], axis=1)  # (s, m, 3)
+        n_probes = probe_at.shape[1]
+        in_material = shell.inside(probe_at.reshape(-1, 3)).reshape(len(straddlers), n_probes)
+        first_point = n + len(ported)
+        probes = np.column_stack([straddlers, first_point + np.arange(len(straddlers) * (n_probes - 1)).reshape(
+            len(straddlers), n_probes - 1)])
+        n_nodes = first_point + len(straddlers) * (n_probes - 1)
+        starts, ends, a_new, b_new = [], [], [], []
+        owner_row = np.searchsorted(straddlers, cells)
+        for k in range(n_probes):
+            rows = np.flatnonzero(~in_material[owner_row, k])
+            starts.append(probe_at[owner_row[rows], k]), ends.append(centres[rows])
+            a_new.append(probes[owner_row[rows], k]), b_new.append(nodes[rows])
+        # Pairs of faces of one cell: rows i < j with the same cell (at most five faces a cell).
+        for gap in range(1, 5):
+            i = np.arange(len(cells) - gap)
+            i = i[cells[i] == cells[i + gap]]
+            starts.append(centres[i]), ends.append(centres[i + gap])
+            a_new.append(nodes[i]), b_new.append(nodes[i + gap])
+        free = shell.clear(np.concatenate(starts), np.concatenate(ends))
+        a_parts.append(np.concatenate(a_new)[free])
+        b_parts.append(np.concatenate(b_new)[free])
+    return n_nodes, np.concatenate(a_parts), np.concatenate(b_parts), split, probes, in_material
 
 
-__all__ = ["EdgeSamples", "opening_triangles", "sample_edges", "sealed_air"]
+def _face_centres(topology, points: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(f, 3) float64: centroids of faces numbered triangles first, then quads."""
+    n_tri = len(topology.tri_nodes)
+    out = np.empty((len(faces), 3))
+    is_tri = faces < n_tri
+    out[is_tri] = points[topology.tri_nodes[faces[is_tri]].astype(np.int64)].mean(axis=1)
+    out[~is_tri] = points[topology.quad_nodes[faces[~is_tri] - n_tri].astype(np.int64)].mean(axis=1)
+    return out
+
+
+def _cell_corners(topology, points: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """(c, 6, 3) float64: the corners of some wedges, from their two triangle faces (sorted cells)."""
+    faces = np.arange(len(topology.tri_nodes))
+    sides = np.concatenate([topology.tri_owner, topology.tri_neighbour]).astype(np.int64)
+    rows = np.flatnonzero(np.isin(sides, cells))
+    rows = rows[np.argsort(sides[rows], kind="stable")]
+    tri = topology.tri_nodes[np.tile(faces, 2)[rows]].astype(np.int64).reshape(len(cells), 6)
+    return points[tri]
+
+
+__all__ = ["EdgeSamples", "air_graph", "opening_triangles", "sample_edges", "sealed_air"]

@@ -509,8 +509,16 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
         blocked_here |= seals.crossed(keys, z_low, z_high)
         blocked = np.zeros(len(own), dtype=bool)
         blocked[faces[blocked_here]] = True
-        sealed = sealed_air(topology, ~medium, seeds, cap_cells, blocked)
-        return np.where(medium, MEDIUM, np.where(sealed, DEADSPACE, OUTSIDE)).astype(np.int32)
+        straddling = seals.straddling(columns[local_tri], layout.levels[local_tri]).ravel()
+        # Air cells of the slots that lie in the shell's material (a wall whose
+        # slot ends between two columns, seen from inside it) are medium.
+        air = ~medium
+        rows = np.flatnonzero(air & ~straddling & under_respirator.repeat(n_layers))
+        in_shell = np.zeros(len(air), dtype=bool)
+        in_shell[rows] = seals.inside(_cell_centroids(layout, rows))
+        air &= ~in_shell
+        sealed, enclosed = sealed_air(topology, air, seeds, cap_cells, blocked, straddling & air, layout.points(), seals)
+        return np.where(~air | enclosed, MEDIUM, np.where(sealed, DEADSPACE, OUTSIDE)).astype(np.int32)
 
     def face_sets(extruded_sets, topology, zones):
         sets = {"headform": extruded_sets["bottom"], "exterior": extruded_sets["top"]}
@@ -541,6 +549,15 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
 
     kinds = {**_KINDS, **{OPENING_NAME.format(int(i)): "interface" for i in np.unique(opening[opening >= 0])}}
     return replace(built, cells=extrude_cells(layout, cell_zone, face_sets, kinds))
+
+
+def _cell_centroids(layout: ColumnLayout, cells: np.ndarray) -> np.ndarray:
+    """(k, 3) float64: centroids of some cells of a vertical layout (mean of their six nodes, mm)."""
+    t, k = np.divmod(cells, layout.n_layers)
+    corners = layout.triangles[t]
+    xy = layout.xy[corners].mean(axis=1)
+    z = 0.5 * (layout.levels[corners, k[:, None]] + layout.levels[corners, k[:, None] + 1]).mean(axis=1)
+    return np.column_stack([xy, z])
 
 
 def _hole_side(footprint: Footprint, active, local_tri, local_cell_tri, local_face) -> np.ndarray:
