@@ -119,6 +119,7 @@ class MesherBackend:
             builder = VirtualSurfaceBuilder(face, landmarks, method=s.method, offset=s.offset,
                                             region_margin_mm=s.region_margin())
             self._builder, self._builder_key = builder, key
+        builder.paint_region(*s.region_paint())  # the painted region alone costs no new interpolation
         return builder.evaluate(landmarks.depths)
 
     def mesh_settings(self, document: Document):

@@ -32,12 +32,16 @@ class LandmarkVertices:
         How each landmark became a vertex (:class:`~mesher.point_insertion.Insertion` kinds).
     min_angle_deg : float
         Smallest angle of the triangles changed (degrees).
+    origin : (m,) int64
+        The input's triangle each triangle of ``surface`` lies in (a painted
+        tissue region names the input's triangles).
     """
 
     surface: Surface
     vertices: np.ndarray
     kinds: tuple
     min_angle_deg: float
+    origin: np.ndarray
 
 
 def _barycentric(corners: np.ndarray, point: np.ndarray) -> np.ndarray:
@@ -85,4 +89,5 @@ def skin_with_landmarks(face: Surface, triangles: np.ndarray, positions: np.ndar
         kinds.append(step.kind)
         angles.append(step.min_angle_deg)
     surface = Surface(points, tri, name=face.name, source=face.source, units=face.units, cleanup=face.cleanup)
-    return LandmarkVertices(surface, np.array(vertices, dtype=np.int64), tuple(kinds), float(min(angles, default=180.0)))
+    return LandmarkVertices(surface, np.array(vertices, dtype=np.int64), tuple(kinds), float(min(angles, default=180.0)),
+                            origin.astype(np.int64))

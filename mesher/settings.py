@@ -277,6 +277,10 @@ class TissueSettings(MeshSettings):
         or the whole face (depths extrapolated everywhere).
     region_margin_mm : float
         Width of that taper (mm).
+    region_added, region_removed : tuple of int
+        Triangles of the face as read painted into and out of the landmarks'
+        region (:func:`mesher.tissue_region.painted_region`; the application's
+        brush); sorted, without repeats. Not used with ``tissue_region`` "whole".
     """
 
     grid_mm: float = _grid(5.0)
@@ -295,10 +299,21 @@ class TissueSettings(MeshSettings):
     region_margin_mm: float = setting(REGION_MARGIN_MM, flag="--region-margin", metavar="MM", parse="positive_float",
                                       gui="Region margin", unit="mm",
                                       help="the depth tapers to zero over this margin around the landmarks' hull")
+    region_added: tuple = setting((), help="face triangles painted into the landmarks' region")
+    region_removed: tuple = setting((), help="face triangles painted out of the landmarks' region")
     region: str = setting("between", help="the tissue layer is all the volume between bone and skin")
 
     def __post_init__(self):
         super().__post_init__()
+        for name in ("region_added", "region_removed"):
+            value = getattr(self, name)
+            try:
+                array = np.asarray(value if value is not None else (), dtype=np.float64).reshape(-1)
+            except (TypeError, ValueError):
+                array = np.array([np.nan])
+            if not (np.isfinite(array).all() and (array == np.round(array)).all() and (array >= 0).all()):
+                raise ParameterError(f"{name.replace('_', ' ')} {value!r}; expected a list of triangle indices (>= 0)")
+            object.__setattr__(self, name, tuple(int(v) for v in np.unique(array.astype(np.int64))))
         if self.method not in METHODS or self.offset not in OFFSETS:
             raise ParameterError(f"method {self.method!r}, offset {self.offset!r}; expected one of {METHODS} and {OFFSETS}")
         if self.tissue_region not in TISSUE_REGIONS:
@@ -321,6 +336,10 @@ class TissueSettings(MeshSettings):
     def region_margin(self) -> float | None:
         """The margin of the landmarks' region (mm), or None for the whole face."""
         return self.region_margin_mm if self.tissue_region == "landmarks" else None
+
+    def region_paint(self) -> tuple:
+        """(added, removed) triangles of the painted region; empty for the whole face."""
+        return (self.region_added, self.region_removed) if self.tissue_region == "landmarks" else ((), ())
 
 
 # --------------------------------------------------------------------------- the CFD stack

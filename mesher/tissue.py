@@ -2,7 +2,8 @@
 
 The virtual (bone) surface is built from the landmarks (:mod:`mesher.virtual`),
 by default under the landmarks' region only (:mod:`mesher.tissue_region`: the
-skin and bone are cut to it), and the layer between bone (surface 1, below)
+skin and bone are cut to it; the settings' painted triangles grow or shrink
+it), and the layer between bone (surface 1, below)
 and skin (surface 2) is meshed
 by :func:`mesher.pipeline.mesh_two_surfaces`, so the face sets are named
 ``bone``, ``skin`` and ``lateral``. Rays run along +z from bone to skin: the
@@ -121,7 +122,8 @@ def mesh_tissue(face: Surface, landmarks: LandmarkSet, settings: TissueSettings 
         settings = settings.replace(**changes)
     method, offset = settings.method, settings.offset
     start = time.perf_counter()
-    virtual = virtual_surface(face, landmarks, method=method, offset=offset, region_margin_mm=settings.region_margin())
+    virtual = virtual_surface(face, landmarks, method=method, offset=offset, region_margin_mm=settings.region_margin(),
+                              region_paint=settings.region_paint())
     seconds_virtual = time.perf_counter() - start
     if progress is not None:
         progress(0.1, "virtual surface")

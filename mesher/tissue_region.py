@@ -14,6 +14,18 @@ face at the same (x, y): the region is only the part of the surface inside it
 that faces +z and is joined to the landmarks through such vertices, grown by
 ``GROW_RINGS`` rings of neighbours (the overhangs under the nose, which face
 -z, lie within them), so the back of the head keeps its skin.
+
+Painted region. The user may add triangles to that region and remove some
+from it (:func:`painted_region`; the application's brush): triangle indices
+of the face as read (not of the face with its landmarks inserted), so they
+survive reading the file again in other units, undo and session files. The
+painted region must be one the layer can lie under: every added triangle
+faces +z (the side the landmarks face), every landmark lies inside it (not on
+its edge), and every separate piece of it holds a landmark; otherwise
+:class:`~mesher.errors.ParameterError` says which rule is broken and where.
+Where a stroke adds skin, the depth tapers to zero across the margin to the
+new outline (full depth deeper in); where one removes skin, the layer ends at
+the new outline (its vertices have zero depth).
 """
 
 from __future__ import annotations
@@ -23,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ParameterError
-from .surface import facing_vertex_normals
+from .surface import facing_sign, facing_vertex_normals
 
 #: Where the tissue layer is: ``"landmarks"`` (hull + margin) or ``"whole"`` (the whole face).
 TISSUE_REGIONS = ("landmarks", "whole")
@@ -51,13 +63,17 @@ class TissueRegion:
         (``3u^2 - 2u^3``) in between.
     triangles : (m,) bool
         The face's triangles with a corner of non-zero taper: the part of the
-        surface the tissue layer lies under.
+        surface the tissue layer lies under (with painting: the painted region).
+    painted : tuple of int
+        (triangles added, triangles removed) by painting, counted on the face
+        as read; (0, 0) for the margin's region.
     """
 
     hull_xy: np.ndarray
     margin_mm: float
     taper: np.ndarray
     triangles: np.ndarray
+    painted: tuple = (0, 0)
 
     def describe(self) -> dict:
         """JSON-ready: margin, hull area (mm^2), vertices at full depth and in the taper."""
@@ -65,6 +81,7 @@ class TissueRegion:
         area = 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
         return {"region": "landmarks", "margin_mm": float(self.margin_mm), "hull_area_mm2": area,
                 "triangles": int(self.triangles.sum()),
+                "painted_added": int(self.painted[0]), "painted_removed": int(self.painted[1]),
                 "full_depth_vertices": int((self.taper == 1.0).sum()),
                 "taper_vertices": int(((self.taper > 0) & (self.taper < 1)).sum()),
                 "outside_vertices": int((self.taper == 0).sum())}
@@ -159,6 +176,143 @@ def landmark_region(points: np.ndarray, triangles: np.ndarray, landmarks: np.nda
         reached = keep[edges].any(axis=1)
         keep[edges[reached].ravel()] = True
     u[~keep] = 0.0
+    taper = _smoothstep(u)
+    return TissueRegion(hull, float(margin_mm), taper, (taper[triangles] > 0).any(axis=1))
+
+
+def _smoothstep(u: np.ndarray) -> np.ndarray:
+    """``3u^2 - 2u^3`` with 1 kept exactly 1 (full depth)."""
     taper = u * u * (3.0 - 2.0 * u)
     taper[u == 1.0] = 1.0
-    return TissueRegion(hull, float(margin_mm), taper, (taper[triangles] > 0).any(axis=1))
+    return taper
+
+
+def check_paint(added, removed, n_triangles: int, where: str = "tissue region") -> tuple:
+    """The painted triangle lists as two sorted tuples of int, checked against the face.
+
+    Parameters
+    ----------
+    added, removed : sequence of int
+        Triangle indices of the face as read.
+    n_triangles : int
+        The face's triangle count.
+
+    Raises
+    ------
+    ParameterError
+        An index that is not an integer in [0, n_triangles) (painted on another surface?).
+    """
+    lists = []
+    for name, values in (("added", added), ("removed", removed)):
+        array = np.asarray(values if values is not None else (), dtype=np.float64).reshape(-1)
+        bad = ~np.isfinite(array) | (array != np.round(array)) | (array < 0) | (array >= n_triangles)
+        if bad.any():
+            raise ParameterError(f"{where}: painted ({name}) triangle {array[bad][0]:g}; the face has "
+                                 f"{n_triangles} triangles (0 to {n_triangles - 1}); was the region painted "
+                                 "on another surface? Reset the region")
+        lists.append(tuple(int(v) for v in np.unique(array.astype(np.int64))))
+    return tuple(lists)
+
+
+def painted_region(base: TissueRegion, points: np.ndarray, triangles: np.ndarray, origin: np.ndarray,
+                   added, removed, landmark_vertices: np.ndarray, names=None) -> TissueRegion:
+    """The margin's region with painted triangles added and removed.
+
+    Parameters
+    ----------
+    base : TissueRegion
+        :func:`landmark_region` of the same face.
+    points : (n, 3) float64
+        The face's vertices (mm), +z anterior (with the landmarks inserted).
+    triangles : (m, 3) int64
+        Its triangles.
+    origin : (m,) int64
+        The face-as-read triangle each of ``triangles`` lies in
+        (:attr:`mesher.landmark_vertices.LandmarkVertices.origin`).
+    added, removed : sequence of int
+        Triangles of the face as read painted into and out of the region
+        (``removed`` wins where both name one).
+    landmark_vertices : (p,) int64
+        The vertex of each landmark.
+    names : sequence of str, optional
+        The landmarks' names, for the messages.
+
+    Returns
+    -------
+    TissueRegion
+
+    Raises
+    ------
+    ParameterError
+        An index off the face, an added triangle facing away from +z, a
+        landmark outside the region or on its edge, a piece of the region
+        without a landmark.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    from .edges import edge_incidence
+
+    n_read = int(origin.max()) + 1 if len(origin) else 0
+    added, removed = check_paint(added, removed, n_read)
+    if not added and not removed:
+        return base
+    points = np.asarray(points, dtype=np.float64)
+    triangles = np.asarray(triangles, dtype=np.int64)
+    landmark_vertices = np.asarray(landmark_vertices, dtype=np.int64)
+    names = list(names) if names is not None else [f"landmark {i + 1}" for i in range(len(landmark_vertices))]
+    add = np.isin(origin, added) & ~base.triangles
+    remove = np.isin(origin, removed)
+    # The layer is meshed along +z: skin facing away from the landmarks' side cannot be its top.
+    normal_z = facing_sign(points, triangles, landmark_vertices) * np.cross(
+        points[triangles[:, 1]] - points[triangles[:, 0]], points[triangles[:, 2]] - points[triangles[:, 0]])[:, 2]
+    away = add & ~remove & (normal_z <= 0)
+    if away.any():
+        at = points[triangles[np.flatnonzero(away)[0]]].mean(axis=0)
+        raise ParameterError(f"the painted tissue region adds {int(np.unique(origin[away]).size)} triangle(s) that "
+                             f"face away from the landmarks' side (first near ({at[0]:.1f}, {at[1]:.1f}, {at[2]:.1f}) "
+                             "mm); the layer lies under skin facing +z: erase them or reset the region")
+    mask = (base.triangles | add) & ~remove
+    keys, inverse, counts = edge_incidence(triangles, len(points))
+    in_mask = np.bincount(inverse[mask].ravel(), minlength=len(keys))
+    # The outline: edges between a region triangle and a face triangle outside it
+    # (the scan's own edge is not one: the layer keeps its depth there, as in the margin's region).
+    outline_keys = (in_mask == 1) & (counts == 2)
+    outline = np.zeros(len(points), bool)
+    ends = np.column_stack([keys[outline_keys] // len(points), keys[outline_keys] % len(points)])
+    outline[ends.ravel()] = True
+    in_region = np.zeros(len(points), bool)
+    in_region[triangles[mask].ravel()] = True
+    inside = in_region & ~outline
+    for i, v in enumerate(landmark_vertices):
+        if not inside[v]:
+            where = "on the edge of" if in_region[v] else "outside"
+            raise ParameterError(f"{names[i]} lies {where} the painted tissue region; its depth needs skin around "
+                                 "it: paint over it or reset the region")
+    edges = triangles[mask][:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(len(points), len(points)))
+    _, label = connected_components(graph, directed=False)
+    pieces = np.unique(label[in_region])
+    orphans = np.setdiff1d(pieces, label[landmark_vertices])
+    if len(orphans):
+        piece = in_region & (label == orphans[0])
+        at = points[piece].mean(axis=0)
+        raise ParameterError(f"the painted tissue region has {len(orphans)} piece(s) without a landmark (one of "
+                             f"{int(piece.sum())} vertices about ({at[0]:.1f}, {at[1]:.1f}, {at[2]:.1f}) mm); the "
+                             "depth is measured at the landmarks: erase the piece or join it to the rest")
+    # Depth fraction before the smooth step: the margin's (zero where it left the skin out) ...
+    u = np.clip(1.0 - distance_outside(points[:, :2], base.hull_xy) / base.margin_mm, 0.0, 1.0)
+    u[base.taper == 0] = 0.0
+    # ... and, within a margin of added skin, the distance into the region from its outline.
+    grown = np.zeros(len(points), bool)
+    grown[triangles[add & mask].ravel()] = True
+    if grown.any() and outline.any():
+        near_added = cKDTree(points[grown, :2]).query(points[:, :2], distance_upper_bound=base.margin_mm)[0] < np.inf
+        depth_in = cKDTree(points[outline, :2]).query(points[near_added, :2])[0]
+        u[near_added] = np.maximum(u[near_added], np.clip(depth_in / base.margin_mm, 0.0, 1.0))
+    elif grown.any():
+        u[grown] = 1.0
+    u[~inside] = 0.0
+    painted = (int(np.unique(origin[add & mask]).size), int(np.unique(origin[remove & base.triangles]).size))
+    return TissueRegion(base.hull_xy, base.margin_mm, _smoothstep(u), mask, painted)

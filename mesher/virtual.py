@@ -54,7 +54,8 @@ warnings.
 
 Region. With a :class:`~mesher.tissue_region.TissueRegion` the depth is kept
 inside the landmarks' hull and tapers to zero across its margin
-(:mod:`mesher.tissue_region`); without one it covers the whole face.
+(:mod:`mesher.tissue_region`), with the triangles the user painted in or out
+(:meth:`VirtualSurfaceBuilder.paint_region`); without one it covers the whole face.
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ from .depth_interpolation import paper_weights, tps_weights
 from .landmark_vertices import skin_with_landmarks
 from .errors import ParameterError, SurfaceError
 from .surface import Surface, facing_sign, facing_vertex_normals
-from .tissue_region import TissueRegion, landmark_region
+from .tissue_region import TissueRegion, landmark_region, painted_region
 from .tolerances import MIN_THICKNESS_MM, STEEP_SKIN_SLOPE
 from .tolerances import COLLINEAR_RATIO, MIN_COVERAGE
 
@@ -187,16 +188,20 @@ class VirtualSurfaceBuilder:
     region_margin_mm : float, optional
         Keep the depth to the landmarks' hull, tapering to zero over this
         margin (:func:`mesher.tissue_region.landmark_region`); None: the whole face.
+    region_paint : (added, removed), optional
+        Triangles of ``face`` painted into and out of that region
+        (:meth:`paint_region`); ignored without a margin.
 
     Raises
     ------
     ParameterError
         Unknown method or offset, fewer than three landmarks, landmarks on
-        one line in xy, or a margin that is not a positive number.
+        one line in xy, a margin that is not a positive number, or a painted
+        region the layer cannot lie under (:func:`mesher.tissue_region.painted_region`).
     """
 
     def __init__(self, face: Surface, landmarks, method: str = "smooth", offset: str = "z",
-                 region_margin_mm: float | None = None):
+                 region_margin_mm: float | None = None, region_paint=((), ())):
         if method not in METHODS:
             raise ParameterError(f"unknown virtual surface method {method!r}; expected one of {', '.join(METHODS)}")
         if offset not in OFFSETS:
@@ -228,8 +233,11 @@ class VirtualSurfaceBuilder:
         self.weights = (paper_weights(xy, vertices_xy, vertices_xy) if method == "paper"
                         else tps_weights(xy, vertices_xy))
         self._landmark_vertices = inserted.vertices
-        self.region = (None if region_margin_mm is None
-                       else landmark_region(face.points, face.triangles, self.positions, region_margin_mm))
+        self._margin_region = (None if region_margin_mm is None
+                               else landmark_region(face.points, face.triangles, self.positions, region_margin_mm))
+        self.region = self._margin_region
+        self._paint = ((), ())
+        self.paint_region(*region_paint)
         self.directions = (self._smoothed_normals() if offset == "normal"
                            else np.tile([0.0, 0.0, 1.0], (face.n_points, 1)))
         self._last_fixed = None
@@ -250,6 +258,23 @@ class VirtualSurfaceBuilder:
         self._nearest = None
         self._kept = np.zeros(face.n_points, bool)  # landmark vertices whose direction the fold guard keeps
         self._pull = np.zeros(face.n_points)  # how far turned directions lean towards the nearest landmark's
+
+    def paint_region(self, added=(), removed=()) -> None:
+        """Use the margin's region with triangles of the face as read added and removed
+        (no triangles: the margin's region); the interpolation is kept.
+
+        Raises
+        ------
+        ParameterError
+            As :func:`mesher.tissue_region.painted_region`; the region is then unchanged.
+        """
+        paint = (tuple(added or ()), tuple(removed or ()))
+        if self._margin_region is None or paint == self._paint:
+            return
+        self.region = painted_region(self._margin_region, self.face.points, self.face.triangles,
+                                     self.landmark_insertion.origin, *paint, self._landmark_vertices, self.names)
+        self._paint = paint
+        self._last_fixed = None
 
     # -- evaluation ---------------------------------------------------------------------
 
@@ -552,7 +577,7 @@ def _xy_signed_area(corners: np.ndarray) -> np.ndarray:
 
 
 def virtual_surface(face: Surface, landmarks, method: str = "smooth", offset: str = "z",
-                    region_margin_mm: float | None = None) -> VirtualSurface:
+                    region_margin_mm: float | None = None, region_paint=((), ())) -> VirtualSurface:
     """The virtual (bone) surface of a face and landmarks with depths.
 
     Parameters
@@ -565,9 +590,12 @@ def virtual_surface(face: Surface, landmarks, method: str = "smooth", offset: st
     offset : {"z", "normal"}
     region_margin_mm : float, optional
         Keep the layer to the landmarks' hull grown by this (mm); None: the whole face.
+    region_paint : (added, removed), optional
+        Triangles of ``face`` painted into and out of that region.
 
     Returns
     -------
     VirtualSurface
     """
-    return VirtualSurfaceBuilder(face, landmarks, method, offset, region_margin_mm).evaluate(landmarks.depths)
+    return VirtualSurfaceBuilder(face, landmarks, method, offset, region_margin_mm,
+                                 region_paint).evaluate(landmarks.depths)

@@ -192,3 +192,96 @@ def test_mediapipe_face_in_cm_meshes_under_the_landmarks(offset):
     corners = skin.points[skin.triangles[region.virtual.region.triangles]]
     longest_edge = np.linalg.norm(corners - np.roll(corners, 1, axis=1), axis=2).max()
     assert hull_distance.max() <= region.virtual.region.margin_mm + longest_edge
+
+
+# ------------------------------------------------------------------ the painted region
+
+@pytest.fixture(scope="module")
+def crop():
+    """The NIOSH face crop, its landmarks, their region with a 3 mm margin, and each face triangle's
+    centroid (mm) and whether it lies in that region."""
+    from mesher.landmark_vertices import skin_with_landmarks
+
+    face = read_surface(shared_data_path() / "headforms" / "niosh_medium_20k_face.stl")
+    marks = niosh_landmarks(face)
+    settings = tissue_settings(region_margin_mm=3.0)
+    base = mesh_tissue(face, marks, settings)
+    inserted = skin_with_landmarks(face, np.array([m.triangle for m in marks.landmarks]), marks.positions)
+    in_region = np.zeros(face.n_triangles, bool)
+    in_region[inserted.origin[base.virtual.region.triangles]] = True
+    centroids = face.points[face.triangles].mean(axis=1)
+    return face, marks, settings, base, centroids, in_region
+
+
+def test_painted_triangles_grow_and_shrink_the_meshed_footprint(crop):
+    face, marks, settings, base, centroids, in_region = crop
+    top = marks.positions[:, 1].max()
+    facing = face.triangle_normals()[:, 2] > 0
+    # A patch of forehead above the landmarks, beyond the 3 mm margin.
+    added = np.flatnonzero(~in_region & facing & (centroids[:, 1] > top) & (centroids[:, 1] < top + 25)
+                           & (np.abs(centroids[:, 0]) < 30))
+    assert len(added) > 20
+    grown = mesh_tissue(face, marks, settings.replace(region_added=tuple(added)))
+    assert grown.virtual.region.describe()["painted_added"] == len(added)
+    assert (grown.mesh.cell_volumes() > 0).all()
+    assert grown.mesh.n_cells > base.mesh.n_cells + 200
+    assert grown.mesh.points[:, 1].max() > base.mesh.points[:, 1].max() + 4.0  # meshed up into the patch
+    # The landmarks keep their depths on the mesh.
+    assert grown.report["virtual"]["landmark_error"]["mean_error_mm"] < 1e-3
+    # Erasing skin of the upper face more than 10 mm from every landmark shrinks it: nothing is meshed there.
+    from scipy.spatial import cKDTree
+
+    clear = cKDTree(marks.positions[:, :2]).query(centroids[:, :2])[0] > 10.0
+    removed = np.flatnonzero(in_region & clear & (centroids[:, 1] > top - 40) & (np.abs(centroids[:, 0]) < 40))
+    shrunk = mesh_tissue(face, marks, settings.replace(region_removed=tuple(removed)))
+    assert (shrunk.mesh.cell_volumes() > 0).all() and shrunk.mesh.n_cells < base.mesh.n_cells - 200
+    cells_xy = shrunk.mesh.points[shrunk.mesh.wedges].mean(axis=1)[:, :2]
+    erased = cKDTree(centroids[removed, :2]).query(cells_xy)[0] < 0.5
+    assert not erased.any()
+    # Painting nothing is the margin's region, exactly.
+    same = mesh_tissue(face, marks, settings.replace(region_added=(), region_removed=()))
+    np.testing.assert_array_equal(same.mesh.points, base.mesh.points)
+
+
+def test_a_region_the_layer_cannot_lie_under_is_refused_with_where(crop):
+    face, marks, settings, _, centroids, in_region = crop
+    at_landmark = marks.landmarks[0].triangle
+    with pytest.raises(ParameterError, match=f"{marks.names[0]} lies (outside|on the edge of) the painted tissue region"):
+        mesh_tissue(face, marks, settings.replace(region_removed=(at_landmark,)))
+    # An island of skin far from the rest holds no landmark.
+    low = marks.positions[:, 1].min()
+    island = np.flatnonzero(~in_region & (centroids[:, 1] < low - 8) & (face.triangle_normals()[:, 2] > 0))
+    far = island[np.argsort(centroids[island, 1])[:3]]
+    with pytest.raises(ParameterError, match="without a landmark"):
+        mesh_tissue(face, marks, settings.replace(region_added=tuple(far)))
+    # Skin facing away from +z cannot be the top of the layer.
+    away = np.flatnonzero(~in_region & (face.triangle_normals()[:, 2] < 0))
+    assert len(away)
+    with pytest.raises(ParameterError, match="face away"):
+        mesh_tissue(face, marks, settings.replace(region_added=tuple(away[:1])))
+    with pytest.raises(ParameterError, match=f"the face has {face.n_triangles} triangles"):
+        mesh_tissue(face, marks, settings.replace(region_added=(face.n_triangles + 5,)))
+    with pytest.raises(ParameterError, match="triangle indices"):
+        settings.replace(region_added=(-1,))
+
+
+def test_a_painted_region_round_trips_a_session_and_pentamesh_run_rebuilds_it(crop, tmp_path):
+    import json
+
+    from mesher.session import load_session, save_session, tissue_session
+
+    face, marks, settings, base, centroids, in_region = crop
+    top = marks.positions[:, 1].max()
+    added = np.flatnonzero(~in_region & (face.triangle_normals()[:, 2] > 0) & (centroids[:, 1] > top)
+                           & (centroids[:, 1] < top + 20) & (np.abs(centroids[:, 0]) < 20))
+    painted = settings.replace(region_added=tuple(added))
+    direct = mesh_tissue(face, marks, painted)
+    session_path, out = tmp_path / "painted.pentamesh.json", tmp_path / "painted.vtu"
+    save_session(tissue_session(face.source, marks, painted, output=out), session_path)
+    assert json.loads(session_path.read_text())["settings"]["region_added"] == added.tolist()
+    assert load_session(session_path).settings["region_added"] == added.tolist()
+    assert main(["run", str(session_path)]) == 0
+    import meshio
+
+    cells = sum(len(block.data) for block in meshio.read(out).cells if block.type == "wedge")
+    assert cells == direct.mesh.n_cells != base.mesh.n_cells
