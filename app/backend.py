@@ -122,6 +122,12 @@ class MesherBackend:
         builder.paint_region(*s.region_paint())  # the painted region alone costs no new interpolation
         return builder.evaluate(landmarks.depths)
 
+    def brush_triangles(self, face, point, radius_mm: float, landmark_triangles, erase: bool):
+        """(k,) int64: the face triangles a brush stroke paints (:func:`mesher.tissue_region.brush_triangles`)."""
+        from mesher.tissue_region import brush_triangles
+
+        return brush_triangles(face.points, face.triangles, point, radius_mm, landmark_triangles, erase)
+
     def mesh_settings(self, document: Document):
         """The mode's mesher settings (MeshSettings, TissueSettings or CfdSettings) in the document's frame."""
         frame = "input" if document.frame.is_identity() else _mesher_frame(document.frame)

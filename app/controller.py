@@ -8,7 +8,7 @@ Long work runs in a worker thread started by :meth:`Controller.generate`; its
 progress and result come back through ``view.post``.
 
 :class:`Controller` is the union of the handler groups of :mod:`app.handlers`
-(landmarks, sessions, the mesh) with those of the inputs, the mode, the
+(landmarks, the painted tissue region, sessions, the mesh) with those of the inputs, the mode, the
 settings, the frame and the history, which are here.
 
 Errors: a :class:`~mesher.errors.MesherError` is bad input and its message
@@ -33,13 +33,14 @@ LANDMARK_SUFFIXES = (".csv", ".fcsv", ".pp")
 from .handlers.base import BUG_NOTE, NullView
 from .handlers.landmarks import LandmarkHandlers
 from .handlers.mesh import MeshHandlers
+from .handlers.region import RegionHandlers, without_paint
 from .handlers.sessions import SessionHandlers
 from .state import MODES, AppState, Frame, SurfaceSlot
 
 __all__ = ["BUG_NOTE", "Controller", "NullView"]
 
 
-class Controller(LandmarkHandlers, SessionHandlers, MeshHandlers):
+class Controller(LandmarkHandlers, RegionHandlers, SessionHandlers, MeshHandlers):
     """The application's handlers.
 
     Parameters
@@ -78,14 +79,15 @@ class Controller(LandmarkHandlers, SessionHandlers, MeshHandlers):
         state.surfaces = {}
         state.session_path = None
         state.drop_results()
-        state.reset_history(dataclasses.replace(state.document, landmarks=self._template_or_empty()))
+        state.reset_history(dataclasses.replace(without_paint(state.document), landmarks=self._template_or_empty()))
         state.status = "new document: open a surface"
         self.refresh_virtual()
         self.view.sync(state)
 
     def close_surface(self, role: str) -> bool:
         """Take the surface of ``role`` out of the document (landmarks on a closed
-        face are unplaced: they sat on its triangles); a new history, as on opening."""
+        face are unplaced and its painted region dropped: they named its
+        triangles); a new history, as on opening."""
         state = self.state
         if role not in state.surfaces:
             return False
@@ -93,7 +95,7 @@ class Controller(LandmarkHandlers, SessionHandlers, MeshHandlers):
         state.drop_results()
         if role == "surface1":
             unplaced = tuple(dataclasses.replace(lm, triangle=-1) for lm in state.landmarks)
-            state.reset_history(dataclasses.replace(state.document, landmarks=unplaced), saved=False)
+            state.reset_history(dataclasses.replace(without_paint(state.document), landmarks=unplaced), saved=False)
         state.status = f"closed {role}"
         self._after_edit()
         return True
@@ -107,11 +109,12 @@ class Controller(LandmarkHandlers, SessionHandlers, MeshHandlers):
         role = role or self.state.default_open_role()
         self.state.surfaces[role] = SurfaceSlot(surface, role)
         if role == "surface1":
-            # Landmarks sit on triangles of the old face: they no longer apply.
+            # Landmarks and the painted region name triangles of the old face: they no longer apply.
             cleared = tuple(dataclasses.replace(lm, triangle=-1) for lm in self.state.landmarks)
             if not self.state.landmarks:
                 cleared = self._template_or_empty()
-            self.state.reset_history(dataclasses.replace(self.state.document, landmarks=cleared), saved=False)
+            self.state.reset_history(dataclasses.replace(without_paint(self.state.document), landmarks=cleared),
+                                     saved=False)
         self.state.drop_results()
         warnings = getattr(getattr(surface, "cleanup", None), "warnings", ())
         if warnings:
@@ -142,8 +145,8 @@ class Controller(LandmarkHandlers, SessionHandlers, MeshHandlers):
         one-click fix for a size no head has).
 
         Landmarks on a re-read face keep their triangles and barycentric
-        weights, so they stay where they were on the face; a new history starts,
-        as on opening a surface.
+        weights, so they stay where they were on the face, and the painted
+        tissue region its triangles; a new history starts, as on opening a surface.
         """
         slot = self.state.surfaces.get(role)
         if slot is None:
@@ -158,8 +161,10 @@ class Controller(LandmarkHandlers, SessionHandlers, MeshHandlers):
             return False
         self.state.surfaces[role] = dataclasses.replace(slot, surface=surface)
         if role == "surface1":
-            self.state.reset_history(dataclasses.replace(self.state.document,
-                                                         landmarks=self._moved_with(surface, slot.surface)), saved=False)
+            same = np.array_equal(surface.triangles, slot.surface.triangles)
+            document = self.state.document if same else without_paint(self.state.document)
+            self.state.reset_history(dataclasses.replace(document, landmarks=self._moved_with(surface, slot.surface)),
+                                     saved=False)
         self.state.drop_results()
         warnings = surface.cleanup.warnings
         self.state.status = f"warning: {warnings[0]}" if warnings else (

@@ -236,6 +236,10 @@ class Job:
     cancel_requested: bool = False
 
 
+#: The tissue-region brush's default radius (mm).
+BRUSH_RADIUS_MM = 8.0
+
+
 class AppState:
     """The document with its history, the loaded surfaces and the results.
 
@@ -259,6 +263,9 @@ class AppState:
         self.surfaces: dict[str, SurfaceSlot] = {}
         self.selected = 0
         self.pick_mode = "landmark"  # "landmark", "frame" or "off"
+        #: The tissue-region brush: "off", "add" or "erase"; its radius (mm). View settings, not undone.
+        self.brush = "off"
+        self.brush_radius_mm = BRUSH_RADIUS_MM
         self.colour_by = "layer"
         self.cut_fraction = 1.0
         self.show_mesh = True

@@ -187,6 +187,47 @@ def _smoothstep(u: np.ndarray) -> np.ndarray:
     return taper
 
 
+def facing_triangles(points: np.ndarray, triangles: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """(m,) bool: triangles facing +z the way the skin at vertices ``at`` (the landmarks') does."""
+    normal_z = np.cross(points[triangles[:, 1]] - points[triangles[:, 0]],
+                        points[triangles[:, 2]] - points[triangles[:, 0]])[:, 2]
+    return facing_sign(points, triangles, at) * normal_z > 0
+
+
+def brush_triangles(points: np.ndarray, triangles: np.ndarray, centre, radius_mm: float,
+                    landmark_triangles=(), erase: bool = False) -> np.ndarray:
+    """(k,) int64: the triangles a brush stroke of ``radius_mm`` at ``centre`` paints.
+
+    Those whose centroid lies within ``radius_mm`` of ``centre`` (3-D). Adding
+    takes only triangles facing the way the skin at the landmarks does (the
+    layer cannot lie under the others, :func:`painted_region`); erasing
+    leaves the landmarks' triangles and those sharing a corner with them, so a
+    landmark always keeps skin around it.
+
+    Parameters
+    ----------
+    points : (n, 3) float64
+        The face as read (mm).
+    triangles : (m, 3) int64
+    centre : (3,) float
+        Where the brush touches the face (mm).
+    radius_mm : float
+    landmark_triangles : (p,) int
+        The face triangle each placed landmark lies on.
+    erase : bool
+    """
+    points = np.asarray(points, dtype=np.float64)
+    triangles = np.asarray(triangles, dtype=np.int64)
+    landmark_triangles = np.asarray(landmark_triangles, dtype=np.int64).reshape(-1)
+    centroids = points[triangles].mean(axis=1)
+    near = ((centroids - np.asarray(centre, dtype=np.float64)) ** 2).sum(axis=1) <= float(radius_mm) ** 2
+    if erase:
+        near &= ~np.isin(triangles, triangles[landmark_triangles]).any(axis=1)
+    elif len(landmark_triangles):
+        near &= facing_triangles(points, triangles, triangles[landmark_triangles, 0])
+    return np.flatnonzero(near)
+
+
 def check_paint(added, removed, n_triangles: int, where: str = "tissue region") -> tuple:
     """The painted triangle lists as two sorted tuples of int, checked against the face.
 
@@ -265,9 +306,7 @@ def painted_region(base: TissueRegion, points: np.ndarray, triangles: np.ndarray
     add = np.isin(origin, added) & ~base.triangles
     remove = np.isin(origin, removed)
     # The layer is meshed along +z: skin facing away from the landmarks' side cannot be its top.
-    normal_z = facing_sign(points, triangles, landmark_vertices) * np.cross(
-        points[triangles[:, 1]] - points[triangles[:, 0]], points[triangles[:, 2]] - points[triangles[:, 0]])[:, 2]
-    away = add & ~remove & (normal_z <= 0)
+    away = add & ~remove & ~facing_triangles(points, triangles, landmark_vertices)
     if away.any():
         at = points[triangles[np.flatnonzero(away)[0]]].mean(axis=0)
         raise ParameterError(f"the painted tissue region adds {int(np.unique(origin[away]).size)} triangle(s) that "

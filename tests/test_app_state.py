@@ -669,3 +669,56 @@ def test_new_document_and_close_a_surface(ctl):
     assert s.surfaces == {} and s.landmarks and not s.placed_landmarks()
     assert not s.dirty and s.session_path is None and s.history_labels() == ["> open"]
     assert s.document.mode == "landmarks"
+
+
+def _region_size(ctl) -> int:
+    return int(ctl.state.virtual.region.triangles.sum())
+
+
+def test_painted_region_strokes_undo_reset_session_and_a_new_face(ctl, tmp_path):
+    """A brush stroke at the region's top edge grows it (one undo step), one
+    inside shrinks it, Reset region returns to the margin's region; the saved
+    session keeps the painted triangles and rebuilds the app's mesh; a stroke
+    that would leave an island is refused and the work kept; another face drops them."""
+    s = ctl.state
+    place_three(ctl)
+    before, margin_region = _region_size(ctl), s.virtual.region.triangles.copy()
+    skin = s.virtual.skin
+    edge_points = skin.points[np.unique(skin.triangles[margin_region])]
+    top = edge_points[np.argmax(edge_points[:, 1])]
+    added = ctl.brush_triangles(top, 6.0, erase=False)
+    assert len(added) > 5
+    assert ctl.paint_stroke(added)
+    grown = _region_size(ctl)
+    assert grown > before and s.history_labels()[-1] == f"> paint region ({len(added)} triangles)"
+    assert s.document.settings.tissue.region_added == tuple(sorted(added.tolist()))
+    ctl.undo()
+    assert _region_size(ctl) == before and not s.document.settings.tissue.region_added
+    ctl.redo()
+    assert _region_size(ctl) == grown
+    # Erasing in the middle of the three landmarks (not at them: the brush leaves those).
+    erased = ctl.brush_triangles(hit_at(ctl, 0.0, -7.0).point, 5.0, erase=True)
+    assert len(erased) > 5 and not set(erased) & {lm.triangle for lm in s.placed_landmarks()}
+    assert ctl.paint_stroke(erased, erase=True)
+    assert _region_size(ctl) < grown
+    assert ctl.save_session(tmp_path / "painted.pentamesh.json"), ctl.view.errors
+    ctl.generate()
+    rebuilt = run_session(load_session(tmp_path / "painted.pentamesh.json"))
+    np.testing.assert_array_equal(rebuilt.mesh.wedges, s.mesh_result.mesh.wedges)
+    # An island far from the landmarks is refused; the document is kept.
+    document = s.document
+    far = ctl.brush_triangles(skin.points[np.argmin(skin.points[:, 1])], 3.0, erase=False)
+    assert not ctl.paint_stroke(far) and s.document is document
+    assert "without a landmark" in ctl.view.errors[-1][1]
+    ctl.reset_region()
+    assert _region_size(ctl) == before and s.history_labels()[-1] == "> reset region"
+    ctl.undo()
+    assert s.document.settings.tissue.region_removed
+    # The session opens with its painted region.
+    ctl.new_document()
+    assert not s.document.settings.tissue.region_added
+    assert ctl.open_session(tmp_path / "painted.pentamesh.json")
+    assert s.document.settings.tissue.region_removed == tuple(sorted(erased.tolist()))
+    # Another face: the painted triangles named the old one's.
+    assert ctl.open_surface(REPO / "assets" / "demo" / "face.stl", role="surface1")
+    assert not s.document.settings.tissue.region_added and not s.document.settings.tissue.region_removed

@@ -1,5 +1,6 @@
 """Mouse and keys of the main window: picking on the face, dragging a
-landmark, placing the frame at the nose tip, the undo and save shortcuts.
+landmark, painting the tissue region with the brush, placing the frame at the
+nose tip, the undo and save shortcuts.
 
 The pick itself is math (:mod:`app.picking`): a ray from the camera's view
 and projection matrices, cast against the face.
@@ -22,6 +23,8 @@ DRAG_RADIUS_PX = 10
 ZOOM_STEP = 0.15
 #: Turning the view: degrees per pixel dragged (Open3D's own turn was too quick to aim).
 TURN_DEG_PER_PX = 0.25
+#: A brush stroke's outline while it is painted: adding, erasing.
+STROKE_COLOURS = {"add": (0.2, 1.0, 0.4), "erase": (1.0, 0.25, 0.25)}
 
 
 class PointerInput:
@@ -37,11 +40,46 @@ class PointerInput:
         self._press = None
         self._drag = None  # (landmark index, last Hit or None) while dragging
         self._turn = None  # last pointer pixel while the left button turns the view
+        self._stroke = None  # the face triangles of the brush stroke being painted (a set)
         self._ctrl = self._shift = False
         self.frame_pick = False
 
     def set_pick_mode(self, on: bool) -> None:
         self.controller.state.pick_mode = "landmark" if on else "off"
+
+    def set_brush(self, mode: str) -> None:
+        """The tissue-region brush: "add", "erase" or "off" (a press on the face then paints)."""
+        self.controller.state.brush = mode
+        self.sync(self.controller.state)
+
+    def set_brush_radius(self, radius_mm: float) -> None:
+        if np.isfinite(radius_mm) and radius_mm > 0:
+            self.controller.state.brush_radius_mm = float(radius_mm)
+
+    def _paint_at(self, x: float, y: float) -> bool:
+        """Add the triangles under the brush at window pixel (x, y) to the stroke and
+        draw the stroke's outline; False when the brush is off the face."""
+        hit = self.pick_at(x, y)
+        if hit is None:
+            return False
+        state = self.controller.state
+        erase = state.brush == "erase"
+        self._stroke.update(self.controller.brush_triangles(hit.point, state.brush_radius_mm, erase).tolist())
+        face = state.face_slot().surface
+        tris = face.triangles[np.fromiter(self._stroke, dtype=np.int64)] if self._stroke else np.zeros((0, 3), int)
+        self.drawing.put("stroke", geo.line_set(face.points, geo.outline_edges(tris), STROKE_COLOURS[state.brush])
+                         if len(tris) else None, material("unlitLine", line_width=3))
+        self.scene.force_redraw()
+        return True
+
+    def _end_stroke(self) -> None:
+        """The stroke as one edit (one undo step)."""
+        stroke, self._stroke = self._stroke, None
+        self.drawing.put("stroke", None, None)
+        if stroke:
+            self.controller.paint_stroke(sorted(stroke), erase=self.controller.state.brush == "erase")
+        else:
+            self.scene.force_redraw()
 
     def start_frame_pick(self) -> None:
         self.frame_pick = True
@@ -143,6 +181,11 @@ class PointerInput:
             if event.is_modifier_down(gui.KeyModifier.CTRL):
                 self._click(event.x, event.y)
                 return consumed
+            if state.brush != "off" and state.document.mode == "landmarks" and not self.frame_pick:
+                self._stroke = set()
+                if self._paint_at(event.x, event.y):
+                    return consumed
+                self._stroke = None  # off the face: the press turns the view
             picking = self.frame_pick or state.pick_mode == "landmark"
             under = self._landmark_under(event.x, event.y) if picking and not self.frame_pick else None
             if under is not None:
@@ -152,6 +195,12 @@ class PointerInput:
                 return consumed
             self._press = (event.x, event.y) if picking else None
             self._turn = (event.x, event.y)  # the view is turned here, not by the widget
+            return consumed
+        elif event.type == gui.MouseEvent.Type.DRAG and self._stroke is not None:
+            self._paint_at(event.x, event.y)
+            return consumed
+        elif event.type == gui.MouseEvent.Type.BUTTON_UP and self._stroke is not None:
+            self._end_stroke()
             return consumed
         elif event.type == gui.MouseEvent.Type.DRAG and self._turn is not None and self._drag is None:
             self.turn_view(event.x - self._turn[0], event.y - self._turn[1])

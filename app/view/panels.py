@@ -227,6 +227,20 @@ class Panel:
         self.depth.set_on_value_changed(c.set_depth)
         self.delete = _button("Delete", c.delete_selected)
         self.virtual_info = gui.Label("")
+        # The tissue region's brush: a click or drag on the face paints triangles into (or out of) it.
+        self.paint_region = gui.Checkbox("paint region")
+        self.paint_region.tooltip = "a click or drag on the face adds the skin under the brush to the tissue region"
+        self.paint_region.set_on_checked(lambda on: w.set_brush("add" if on else "off"))
+        self.erase_region = gui.Checkbox("erase")
+        self.erase_region.tooltip = "the brush takes skin out of the tissue region"
+        self.erase_region.set_on_checked(lambda on: w.set_brush("erase" if on else "off"))
+        self.brush_radius = gui.NumberEdit(gui.NumberEdit.DOUBLE)
+        self.brush_radius.set_limits(0.5, 100.0)
+        self.brush_radius.decimal_precision = 1
+        self.brush_radius.tooltip = "brush radius (mm)"
+        self.brush_radius.set_on_value_changed(w.set_brush_radius)
+        self.reset_region = _button("Reset region", c.reset_region)
+        self.reset_region.tooltip = "back to the landmarks' hull and the region margin"
         self.thickness_legend = Legend(self.em)
         #: The widgets of surface + landmarks mode only.
         self.landmark_widgets = (
@@ -234,6 +248,7 @@ class Panel:
             _row(gui.Label("depth (mm)"), self.depth, self.delete),
             _row(_button("Import landmarks...", w.dialog_import_landmarks),
                  _button("Export landmarks...", w.dialog_export_landmarks)),
+            _row(self.paint_region, self.erase_region, self.brush_radius, gui.Label("mm"), self.reset_region),
             self.virtual_info)
         for widget in self.landmark_widgets:
             box.add_child(widget)
@@ -402,6 +417,11 @@ class Panel:
         lm = state.selected_landmark()
         if lm is not None:
             self.depth.set_value(lm.depth_mm)
+        self.paint_region.checked = state.brush == "add"
+        self.erase_region.checked = state.brush == "erase"
+        self.brush_radius.set_value(state.brush_radius_mm)
+        tissue = doc.settings.tissue
+        self.reset_region.enabled = bool(tissue.region_added or tissue.region_removed)
         placed = len(state.placed_landmarks())
         text = state.virtual_message
         if state.virtual is not None:

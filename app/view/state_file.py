@@ -46,7 +46,8 @@ class StateFileHook:
         p = self.panel
         named = {"scene": self.scene, "generate": p.generate, "cancel": p.cancel, "depth": p.depth,
                  "undo": p.undo, "redo": p.redo, "landmarks": p.landmarks, "delete": p.delete, "cut": p.cut,
-                 "path": p.path, "export": p.export, "fix_units": p.fix_units}
+                 "path": p.path, "export": p.export, "fix_units": p.fix_units, "paint_region": p.paint_region,
+                 "erase_region": p.erase_region, "brush_radius": p.brush_radius, "reset_region": p.reset_region}
         named.update({f"dialog:{label}": button for label, button in self.dialog_buttons.items()})
         return {k: [w.frame.x, w.frame.y, w.frame.width, w.frame.height] for k, w in named.items()}
 
@@ -63,6 +64,9 @@ class StateFileHook:
             "busy": state.job is not None,
             "mesh_cells": mesh.n_cells if mesh is not None else 0,
             "virtual": state.virtual is not None,
+            "region_triangles": int(state.virtual.region.triangles.sum())
+            if state.virtual is not None and state.virtual.region is not None else 0,
+            "brush": state.brush,
             "status": state.status,
             "last_error": state.last_error,
             "dialog": self.dialog_name,
