@@ -450,3 +450,44 @@ def test_dragging_turns_the_view_a_quarter_degree_a_pixel(display, tmp_path):
         assert np.linalg.norm(after) == pytest.approx(np.linalg.norm(before), rel=1e-3)  # an orbit: same distance
     finally:
         app.close()
+
+
+def test_paint_the_tissue_region_with_the_brush_and_undo(display, tmp_path):
+    """Paint region on, a drag from inside the landmarks' region outward: the
+    stroke is one history step and the region grows; Ctrl+Z returns it."""
+    from app.backend import MesherBackend
+    from app.controller import Controller, NullView
+    from app.picking import SurfacePicker
+    from app.state import AppState
+
+    ctl = Controller(AppState(), MesherBackend(), NullView(), threaded=False)
+    ctl.open_demo()
+    face = ctl.state.face_slot().surface
+    picker = SurfacePicker(face.points, face.triangles)
+    for x, y in [(0, 15), (-12, -5), (12, -5)]:
+        ctl.place(picker.cast(np.array([[x, y, 500.0]]), np.array([[0, 0, -1.0]]))[0])
+    session = tmp_path / "three.pentamesh.json"
+    assert ctl.save_session(session), ctl.view.errors
+    app = App(display, tmp_path, args=[str(session)])
+    try:
+        start = app.until(lambda s: s["region_triangles"] > 0, "the landmarks' region")
+        before = start["region_triangles"]
+        app.click_until(*app.widget_point("paint_region"), lambda s: s["brush"] == "add", "the brush on")
+        x, y, w, h = start["widgets"]["scene"]
+        cx, cy = x + w / 2, y + h / 2
+        painted = lambda s: s["history"][-1].startswith("> paint region")  # noqa: E731
+        for _ in range(3):  # a press lost in a slow llvmpipe frame: drag again
+            app.drag(cx, cy, cx + 0.25 * w, cy)
+            end = time.monotonic() + 5
+            while time.monotonic() < end and not painted(app.state()):
+                time.sleep(0.1)
+            if painted(app.state()):
+                break
+        state = app.until(lambda s: painted(s) and s["region_triangles"] > before, "the painted region")
+        assert state["last_error"] == ""
+        assert len(state["settings"]["tissue"]["region_added"]) > 10
+        app.screenshot(tmp_path / "painted.png")
+        state = app.key_until(["ctrl+z"], lambda s: s["region_triangles"] == before, "undo of the stroke")
+        assert not state["settings"]["tissue"]["region_added"]
+    finally:
+        app.close()
