@@ -1,4 +1,4 @@
-"""``pentamesh-gui [SESSION.json | SURFACE ...]``: open the desktop application.
+"""``pentamesh-gui [SESSION.pentamesh | SESSION.json | SURFACE ...]``: open the desktop application.
 
 With no arguments the built-in demo case opens. Environment:
 ``PENTAMESH_AUTOSAVE`` (autosave file), ``PENTAMESH_TEST_STATE`` (tests: the
@@ -20,7 +20,7 @@ from . import DEFAULT_SIZE, MODES
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pentamesh-gui", description=__doc__.splitlines()[0])
-    parser.add_argument("inputs", nargs="*", help="a session (.json) or one or two surface files")
+    parser.add_argument("inputs", nargs="*", help="a session (.pentamesh, or an older .json) or one or two surface files")
     add_units_arguments(parser, "the surface files")
     parser.add_argument("--mode", choices=MODES, help="start in this mode")
     parser.add_argument("--size", default="{}x{}".format(*DEFAULT_SIZE), help="window size in pixels, WIDTHxHEIGHT")
@@ -94,7 +94,9 @@ def main(argv=None) -> int:
     pending = None if os.environ.get("PENTAMESH_NO_RESTORE") == "1" else controller.pending_autosave(autosave)
     window = MainWindow(controller, width, height)
     window.started = started
-    sessions = [p for p in args.inputs if p.lower().endswith(".json")]
+    from mesher.session import SESSION_SUFFIX
+
+    sessions = [p for p in args.inputs if p.lower().endswith((".json", SESSION_SUFFIX))]
     if sessions:
         controller.open_session(sessions[0])
     elif args.inputs:

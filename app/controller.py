@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from mesher.errors import MesherError
+from mesher.session import SESSION_SUFFIX
 from mesher.surface import units_label
 
 #: Landmark files a typed path opens as such (a ``.json`` is one unless it is a session).
@@ -124,8 +125,8 @@ class Controller(LandmarkHandlers, RegionHandlers, SessionHandlers, MeshHandlers
         return True
 
     def open_path(self, text: str, role: str | None = None) -> bool:
-        """Open a typed or pasted path by what it names: a session (``.json``
-        holding a pentamesh session), a landmark file (``.csv``, ``.fcsv``,
+        """Open a typed or pasted path by what it names: a session (``.pentamesh``,
+        or a ``.json`` holding a pentamesh session), a landmark file (``.csv``, ``.fcsv``,
         ``.pp``, ``.mrk.json`` or a pentamesh landmark ``.json``), else a surface
         into ``role`` (the File section's path field: the file dialogs have none)."""
         path = Path(str(text).strip().strip("'\"")).expanduser()
@@ -135,6 +136,8 @@ class Controller(LandmarkHandlers, RegionHandlers, SessionHandlers, MeshHandlers
         name = path.name.lower()
         if name.endswith(".mrk.json") or path.suffix.lower() in LANDMARK_SUFFIXES:
             return self.import_landmarks(path)
+        if path.suffix.lower() == SESSION_SUFFIX:
+            return self.open_session(path)
         if path.suffix.lower() == ".json":
             return self.open_session(path) if _is_session(path) else self.import_landmarks(path)
         return self.open_surface(path, role=role)

@@ -44,6 +44,11 @@ from .settings import SETTINGS_TYPES
 #: The session file version this module writes; it reads only this one.
 SESSION_VERSION = 1
 
+#: The application's session files end in this (JSON inside; any name opens, by
+#: content). One extension, not ".pentamesh.json": Open3D's file dialog filters
+#: by the last extension only, so a ".json" filter listed every JSON file.
+SESSION_SUFFIX = ".pentamesh"
+
 MODES = tuple(SETTINGS_TYPES)
 
 #: Input roles of each mode, in order (a CFD session may add an exterior).

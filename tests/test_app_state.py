@@ -701,9 +701,9 @@ def test_painted_region_strokes_undo_reset_session_and_a_new_face(ctl, tmp_path)
     assert len(erased) > 5 and not set(erased) & {lm.triangle for lm in s.placed_landmarks()}
     assert ctl.paint_stroke(erased, erase=True)
     assert _region_size(ctl) < grown
-    assert ctl.save_session(tmp_path / "painted.pentamesh.json"), ctl.view.errors
+    assert ctl.save_session(tmp_path / "painted.pentamesh"), ctl.view.errors
     ctl.generate()
-    rebuilt = run_session(load_session(tmp_path / "painted.pentamesh.json"))
+    rebuilt = run_session(load_session(tmp_path / "painted.pentamesh"))
     np.testing.assert_array_equal(rebuilt.mesh.wedges, s.mesh_result.mesh.wedges)
     # An island far from the landmarks is refused; the document is kept.
     document = s.document
@@ -717,7 +717,7 @@ def test_painted_region_strokes_undo_reset_session_and_a_new_face(ctl, tmp_path)
     # The session opens with its painted region.
     ctl.new_document()
     assert not s.document.settings.tissue.region_added
-    assert ctl.open_session(tmp_path / "painted.pentamesh.json")
+    assert ctl.open_path(str(tmp_path / "painted.pentamesh"))  # a session by its suffix
     assert s.document.settings.tissue.region_removed == tuple(sorted(erased.tolist()))
     # Another face: the painted triangles named the old one's.
     assert ctl.open_surface(REPO / "assets" / "demo" / "face.stl", role="surface1")

@@ -466,7 +466,7 @@ def test_paint_the_tissue_region_with_the_brush_and_undo(display, tmp_path):
     picker = SurfacePicker(face.points, face.triangles)
     for x, y in [(0, 15), (-12, -5), (12, -5)]:
         ctl.place(picker.cast(np.array([[x, y, 500.0]]), np.array([[0, 0, -1.0]]))[0])
-    session = tmp_path / "three.pentamesh.json"
+    session = tmp_path / "three.pentamesh"
     assert ctl.save_session(session), ctl.view.errors
     app = App(display, tmp_path, args=[str(session)])
     try:

@@ -276,7 +276,7 @@ def test_a_painted_region_round_trips_a_session_and_pentamesh_run_rebuilds_it(cr
                            & (centroids[:, 1] < top + 20) & (np.abs(centroids[:, 0]) < 20))
     painted = settings.replace(region_added=tuple(added))
     direct = mesh_tissue(face, marks, painted)
-    session_path, out = tmp_path / "painted.pentamesh.json", tmp_path / "painted.vtu"
+    session_path, out = tmp_path / "painted.pentamesh", tmp_path / "painted.vtu"
     save_session(tissue_session(face.source, marks, painted, output=out), session_path)
     assert json.loads(session_path.read_text())["settings"]["region_added"] == added.tolist()
     assert load_session(session_path).settings["region_added"] == added.tolist()

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import open3d.visualization.gui as gui
 
+from mesher.session import SESSION_SUFFIX
+
 
 class Dialogs:
     """Dialogs of :class:`~app.view.window.MainWindow`.
@@ -85,7 +87,8 @@ class Dialogs:
         return list(OPEN_ROLES)[max(0, self.panel.open_role.selected_index)]
 
     def dialog_open_session(self) -> None:
-        self._file_dialog(gui.FileDialog.OPEN, "Open session", [(".json", "Sessions")],
+        self._file_dialog(gui.FileDialog.OPEN, "Open session",
+                          [(SESSION_SUFFIX, f"Sessions ({SESSION_SUFFIX})"), ("", "All files (older .json sessions)")],
                           self.controller.open_session)
 
     def dialog_save_session(self, then=None) -> None:
@@ -94,7 +97,7 @@ class Dialogs:
             if self.controller.save_session(path) and then is not None:
                 then()
 
-        self._file_dialog(gui.FileDialog.SAVE, "Save session", [(".json", "Sessions")], save,
+        self._file_dialog(gui.FileDialog.SAVE, "Save session", [(SESSION_SUFFIX, f"Sessions ({SESSION_SUFFIX})")], save,
                           self.controller.state.session_path)
 
     def dialog_import_landmarks(self) -> None:
