@@ -349,6 +349,14 @@ def test_generate_export_with_chosen_sets(ctl, tmp_path):
     assert row.split()[1:] == [f"{s.quality_report['metrics']['skewness'][k]:.4g}" for k in ("min", "mean", "max")] + \
         [">0.95", "0", "0.855"]
     assert any(line.startswith("checkMesh:") for line in table)
+    # The panel's text: no line wider than the table (longer ones wrapped, the table's rows whole).
+    from app.view.panels import report_text
+    from app.view.report import REPORT_WIDTH_CHARS
+
+    shown = report_text(s).splitlines()
+    assert max(map(len, shown)) <= REPORT_WIDTH_CHARS and row in shown
+    rows = table[:1 + len(s.quality_report["metrics"])]
+    assert max(map(len, rows)) == REPORT_WIDTH_CHARS  # the rows set the width
     out = tmp_path / "tissue.inp"
     assert ctl.export(out, "abaqus", ["skin", "bone"])
     text = out.read_text()

@@ -12,10 +12,12 @@ from mesher.surface import units_label
 
 from ..state import MODE_LABELS, MODES, setting_fields
 from .legend import Legend
-from .report import mesh_report_lines, quality_table
+from .report import fit_width, mesh_report_lines, quality_table
 
 TABLES = ("ttable2023", "rhine1983")
 COLOUR_BASE = ("layer", "zone")
+#: The scroll bar's width (em), kept clear of the panel's text.
+SCROLLBAR_EM = 0.9
 #: Shown (and the mesh dimmed) when the mesh no longer matches the inputs.
 STALE_TEXT = "Mesh is out of date (inputs changed): Generate again"
 
@@ -124,7 +126,8 @@ class Panel:
     def __init__(self, em: float, window, controller):
         self.em = em
         m = 0.4 * em
-        self.root = gui.ScrollableVert(0.25 * em, gui.Margins(m, m, m, m))
+        # Room on the right for the scroll bar: text wrapped to the panel ran under it.
+        self.root = gui.ScrollableVert(0.25 * em, gui.Margins(m, m, m + SCROLLBAR_EM * em, m))
         #: The collapsable sections by title's first word ("File", "Surfaces", ...).
         self.sections: dict = {}
         self._items: dict = {}  # the list views' items as last set
@@ -311,7 +314,7 @@ class Panel:
         self.colour.set_on_selection_changed(lambda text, i: c.set_colour_by(text))
         self.worst = _button("Show worst cells", w.jump_to_worst)
         box.add_child(_row(gui.Label("colour by"), self.colour))
-        box.add_child(_row(self.worst, _button("Reset view", w.reset_camera)))
+        box.add_child(_row(self.worst, _button("Reset view", w.reset_view)))
         self.mesh_legend = Legend(self.em)
         box.add_child(self.mesh_legend.widget)
         self.report = gui.Label("")
@@ -324,7 +327,7 @@ class Panel:
         self.root.add_child(box)
 
     # --- filling the widgets from the state ---------------------------------------
-    def sync(self, state, frame_pick: bool = False, worst_available: bool = False) -> None:
+    def sync(self, state, frame_pick: bool = False, worst_available: bool = False, worst_shown: bool = False) -> None:
         """Push ``state`` into every widget.
 
         Parameters
@@ -334,13 +337,15 @@ class Panel:
             The next click places the frame (the frame line says so).
         worst_available : bool
             The report has a metric for "Show worst cells".
+        worst_shown : bool
+            The camera is at the worst cells (the button takes it back).
         """
         self._sync_surfaces(state, frame_pick)
         self._sync_open_role(state)
         self._sync_landmarks(state)
         self._sync_history(state)
         self._sync_settings(state.document)
-        self._sync_mesh(state, worst_available)
+        self._sync_mesh(state, worst_available, worst_shown)
 
     def _sync_open_role(self, state) -> None:
         """On a change of mode, the role a surface opens into: the face in surface + landmarks
@@ -464,7 +469,7 @@ class Panel:
             else:
                 widgets[0].set_value(float(value))
 
-    def _sync_mesh(self, state, worst_available: bool) -> None:
+    def _sync_mesh(self, state, worst_available: bool, worst_shown: bool = False) -> None:
         busy = state.job is not None
         self.generate.enabled = not busy
         self.contact_row.visible = state.document.mode == "landmarks"
@@ -481,7 +486,8 @@ class Panel:
         if state.colour_by in self.colour_items:
             self.colour.selected_index = self.colour_items.index(state.colour_by)
         self.cut.double_value = state.cut_fraction
-        self.worst.enabled = worst_available and not busy
+        self.worst.enabled = (worst_available or worst_shown) and not busy
+        self.worst.text = "Back to the view" if worst_shown else "Show worst cells"
         self.stale.text = STALE_TEXT if state.mesh_stale else ""
         self.stale.visible = state.mesh_stale
         self.report.text = report_text(state)
@@ -497,5 +503,5 @@ def report_text(state) -> str:
     head = "\n".join([f"{mesh.n_cells} wedges, {mesh.n_points} nodes, face sets: {', '.join(mesh.face_sets)}",
                       *mesh_report_lines(state.mesh_result.report)])
     if not state.quality_report:
-        return head
-    return head + "\n" + quality_table(state.quality_report, state.document.mode)
+        return fit_width(head)
+    return fit_width(head + "\n" + quality_table(state.quality_report, state.document.mode))

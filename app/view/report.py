@@ -6,6 +6,8 @@ import, so the tests read it); the panel shows it in a monospace font.
 
 from __future__ import annotations
 
+import textwrap
+
 #: Short metric names that fit the panel's first column.
 SHORT_NAMES = {
     "skewness": "skewness",
@@ -16,6 +18,10 @@ SHORT_NAMES = {
     "edge_ratio": "edge ratio",
     "volume": "vol mm^3",
 }
+
+#: Characters of the table's rows; the panel (app.view.window.PANEL_WIDTH_EM) fits them
+#: in its monospace font beside the scroll bar, and longer lines are wrapped to it.
+REPORT_WIDTH_CHARS = 51
 
 #: The paper's mesh the app's mode compares with.
 PAPER_CASE = {"landmarks": "face_model", "two_surfaces": "two_surface_cfd", "cfd": "two_surface_cfd"}
@@ -50,6 +56,13 @@ def mesh_report_lines(report, width: int = 180) -> list[str]:
         text = f"warning: {warning}"
         lines.append(text if len(text) <= width else text[:width - 3] + "...")
     return lines
+
+
+def fit_width(text: str, width: int = REPORT_WIDTH_CHARS) -> str:
+    """``text`` with every line longer than ``width`` wrapped at spaces (the rest indented),
+    so that no line of the panel's fixed-width report runs under its scroll bar."""
+    return "\n".join(textwrap.fill(line, width, subsequent_indent="  ") if len(line) > width else line
+                     for line in text.split("\n"))
 
 
 def quality_table(report: dict, mode: str = "landmarks") -> str:

@@ -25,7 +25,9 @@ from .panels import Panel
 from .scene import UNLIT, SceneDrawing, material
 from .state_file import StateFileHook
 
-PANEL_WIDTH_EM = 25
+#: The side panel (em): its report table (app.view.report.REPORT_WIDTH_CHARS monospace
+#: characters) fits beside the scroll bar.
+PANEL_WIDTH_EM = 26
 #: Point size of the quality table's monospace font.
 MONO_POINTS = 15
 #: Message boxes wrap their lines at this many characters (Open3D does not wrap).
@@ -73,6 +75,8 @@ class MainWindow(PointerInput, Dialogs, StateFileHook):
         self.window.set_on_close(self._on_close)
         #: The surfaces the camera was last fitted to (a new or re-read one refits it).
         self._camera_for = None
+        #: The camera (centre, eye, up) before "Show worst cells" moved it; None when not shown.
+        self._before_worst = None
         self._close_confirmed = False
         self._init_pointer()
         self._init_state_file()
@@ -124,7 +128,8 @@ class MainWindow(PointerInput, Dialogs, StateFileHook):
         self.window.title = state.title()
         self.drawing.sync(state)
         self.panel.sync(state, frame_pick=self.frame_pick,
-                        worst_available=self.controller.worst_metric() is not None)
+                        worst_available=self.controller.worst_metric() is not None,
+                        worst_shown=self._before_worst is not None)
         self.window.set_needs_layout()
         surfaces = tuple((role, id(slot.surface)) for role, slot in sorted(state.surfaces.items()))
         if surfaces and surfaces != self._camera_for:
@@ -145,13 +150,33 @@ class MainWindow(PointerInput, Dialogs, StateFileHook):
         self.scene.setup_camera(45.0, bounds, centre)
         self.scene.look_at(centre, centre + distance * z, y)
 
+    def reset_view(self) -> None:
+        """The Reset view button: the front view, the worst cells' marks taken away."""
+        self._before_worst = None
+        self.drawing.put("worst", None, None)
+        self.reset_camera()
+        self.sync(self.controller.state)
+
     def jump_to_worst(self) -> None:
         """Point the camera at the quality report's worst cells (of the colour
-        metric, else skewness) and mark them."""
+        metric, else skewness) and mark them; pressed again ("Back to the
+        view"), put the camera back where it was and take the marks away."""
         state = self.controller.state
+        if self._before_worst is not None:
+            centre, eye, up = self._before_worst
+            self._before_worst = None
+            self.scene.look_at(centre, eye, up)
+            self.scene.center_of_rotation = centre
+            self.drawing.put("worst", None, None)
+            state.status = "back to the view before the worst cells"
+            self.sync(state)
+            return
         worst = self.controller.worst_cells()
         if not worst:
             return
+        view = self._camera_matrices()[0]
+        self._before_worst = (np.asarray(self.scene.center_of_rotation, dtype=np.float64).copy(),
+                              camera_position(view), view[1, :3].copy())
         centres = np.array([w["centroid_mm"] for w in worst], float)
         target = centres[0]
         spread = float(np.linalg.norm(np.ptp(centres, axis=0))) + 15.0
