@@ -109,10 +109,20 @@ class MesherBackend:
         The interpolation weights depend only on the landmark positions, so a
         depth edit reuses the last builder (``mesher.virtual``'s own split).
         """
+        landmarks = self.landmark_set(face, document.landmarks)
+        return self._virtual_builder(face, document, landmarks).evaluate(landmarks.depths)
+
+    def check_region(self, face, document: Document) -> None:
+        """Raise the ParameterError of a painted region the layer cannot lie under
+        (the virtual surface is not evaluated; the next one uses the region)."""
+        self._virtual_builder(face, document, self.landmark_set(face, document.landmarks))
+
+    def _virtual_builder(self, face, document: Document, landmarks):
+        """The last VirtualSurfaceBuilder if it fits the face, landmark positions and
+        settings (a new one otherwise), with the document's painted region."""
         from mesher.virtual import VirtualSurfaceBuilder
 
         s = document.settings.tissue
-        landmarks = self.landmark_set(face, document.landmarks)
         key = (id(face), s.method, s.offset, s.region_margin())
         builder = self._builder
         if builder is None or self._builder_key != key or not builder.matches(landmarks):
@@ -120,7 +130,7 @@ class MesherBackend:
                                             region_margin_mm=s.region_margin())
             self._builder, self._builder_key = builder, key
         builder.paint_region(*s.region_paint())  # the painted region alone costs no new interpolation
-        return builder.evaluate(landmarks.depths)
+        return builder
 
     def brush_triangles(self, face, point, radius_mm: float, landmark_triangles, erase: bool):
         """(k,) int64: the face triangles a brush stroke paints (:func:`mesher.tissue_region.brush_triangles`)."""

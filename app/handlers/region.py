@@ -63,7 +63,7 @@ class RegionHandlers(HandlerBase):
             return False
         document = dataclasses.replace(doc, settings=dataclasses.replace(doc.settings, tissue=changed))
         if len(self.state.placed_landmarks()) >= 3:
-            ok, _ = self._attempt("Paint region", lambda: self.backend.virtual_surface(slot.surface, document),
+            ok, _ = self._attempt("Paint region", lambda: self.backend.check_region(slot.surface, document),
                                   (MesherError,), failed="Region refused")
             if not ok:
                 return False
