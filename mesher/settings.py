@@ -324,6 +324,15 @@ class TissueSettings(MeshSettings):
         if tuple(self.surface_names) != TISSUE_SURFACE_NAMES:
             raise ParameterError(f"surface names {self.surface_names!r}; the tissue layer's are {TISSUE_SURFACE_NAMES}")
 
+    def as_dict(self) -> dict:
+        """As :meth:`_Settings.as_dict`, without the painted triangles when there are
+        none (the dict, and so sessions, reports and batch hashes, as before painting)."""
+        data = super().as_dict()
+        for name in ("region_added", "region_removed"):
+            if not data[name]:
+                del data[name]
+        return data
+
     @classmethod
     def from_dict(cls, data: dict, where: str = "settings"):
         """As :meth:`_Settings.from_dict`; a full dict written before the tissue

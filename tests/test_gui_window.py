@@ -477,7 +477,7 @@ def test_paint_the_tissue_region_with_the_brush_and_undo(display, tmp_path):
         cx, cy = x + w / 2, y + h / 2
         painted = lambda s: s["history"][-1].startswith("> paint region")  # noqa: E731
         for _ in range(3):  # a press lost in a slow llvmpipe frame: drag again
-            app.drag(cx, cy, cx + 0.25 * w, cy)
+            app.drag(cx, cy, cx + 0.15 * w, cy)  # stays on the face (it spans about 0.44 w)
             end = time.monotonic() + 5
             while time.monotonic() < end and not painted(app.state()):
                 time.sleep(0.1)
@@ -488,6 +488,6 @@ def test_paint_the_tissue_region_with_the_brush_and_undo(display, tmp_path):
         assert len(state["settings"]["tissue"]["region_added"]) > 10
         app.screenshot(tmp_path / "painted.png")
         state = app.key_until(["ctrl+z"], lambda s: s["region_triangles"] == before, "undo of the stroke")
-        assert not state["settings"]["tissue"]["region_added"]
+        assert not state["settings"]["tissue"].get("region_added")
     finally:
         app.close()

@@ -52,6 +52,10 @@ class RegionHandlers(HandlerBase):
         if slot is None or not len(triangles) or doc.mode != "landmarks":
             return False
         tissue = doc.settings.tissue
+        if tissue.tissue_region != "landmarks":
+            self._show_error("Paint region", "the tissue region is the whole face; choose Tissue region "
+                                             "'landmarks' to paint it")
+            return False
         added, removed = set(tissue.region_added), set(tissue.region_removed)
         stroke = set(triangles.tolist())
         if erase:
