@@ -12,10 +12,12 @@ from mesher.surface import units_label
 
 from ..state import MODE_LABELS, MODES, setting_fields
 from .legend import Legend
-from .report import mesh_report_lines, quality_table
+from .report import fit_width, mesh_report_lines, quality_table
 
 TABLES = ("ttable2023", "rhine1983")
 COLOUR_BASE = ("layer", "zone")
+#: The scroll bar's width (em), kept clear of the panel's text.
+SCROLLBAR_EM = 0.9
 #: Shown (and the mesh dimmed) when the mesh no longer matches the inputs.
 STALE_TEXT = "Mesh is out of date (inputs changed): Generate again"
 
@@ -124,7 +126,8 @@ class Panel:
     def __init__(self, em: float, window, controller):
         self.em = em
         m = 0.4 * em
-        self.root = gui.ScrollableVert(0.25 * em, gui.Margins(m, m, m, m))
+        # Room on the right for the scroll bar: text wrapped to the panel ran under it.
+        self.root = gui.ScrollableVert(0.25 * em, gui.Margins(m, m, m + SCROLLBAR_EM * em, m))
         #: The collapsable sections by title's first word ("File", "Surfaces", ...).
         self.sections: dict = {}
         self._items: dict = {}  # the list views' items as last set
@@ -227,6 +230,20 @@ class Panel:
         self.depth.set_on_value_changed(c.set_depth)
         self.delete = _button("Delete", c.delete_selected)
         self.virtual_info = gui.Label("")
+        # The tissue region's brush: a click or drag on the face paints triangles into (or out of) it.
+        self.paint_region = gui.Checkbox("paint region")
+        self.paint_region.tooltip = "a click or drag on the face adds the skin under the brush to the tissue region"
+        self.paint_region.set_on_checked(lambda on: w.set_brush("add" if on else "off"))
+        self.erase_region = gui.Checkbox("erase")
+        self.erase_region.tooltip = "the brush takes skin out of the tissue region"
+        self.erase_region.set_on_checked(lambda on: w.set_brush("erase" if on else "off"))
+        self.brush_radius = gui.NumberEdit(gui.NumberEdit.DOUBLE)
+        self.brush_radius.set_limits(0.5, 100.0)
+        self.brush_radius.decimal_precision = 1
+        self.brush_radius.tooltip = "brush radius (mm)"
+        self.brush_radius.set_on_value_changed(w.set_brush_radius)
+        self.reset_region = _button("Reset region", c.reset_region)
+        self.reset_region.tooltip = "back to the landmarks' hull and the region margin"
         self.thickness_legend = Legend(self.em)
         #: The widgets of surface + landmarks mode only.
         self.landmark_widgets = (
@@ -234,6 +251,7 @@ class Panel:
             _row(gui.Label("depth (mm)"), self.depth, self.delete),
             _row(_button("Import landmarks...", w.dialog_import_landmarks),
                  _button("Export landmarks...", w.dialog_export_landmarks)),
+            _row(self.paint_region, self.erase_region, self.brush_radius, gui.Label("mm"), self.reset_region),
             self.virtual_info)
         for widget in self.landmark_widgets:
             box.add_child(widget)
@@ -296,7 +314,7 @@ class Panel:
         self.colour.set_on_selection_changed(lambda text, i: c.set_colour_by(text))
         self.worst = _button("Show worst cells", w.jump_to_worst)
         box.add_child(_row(gui.Label("colour by"), self.colour))
-        box.add_child(_row(self.worst, _button("Reset view", w.reset_camera)))
+        box.add_child(_row(self.worst, _button("Reset view", w.reset_view)))
         self.mesh_legend = Legend(self.em)
         box.add_child(self.mesh_legend.widget)
         self.report = gui.Label("")
@@ -309,7 +327,7 @@ class Panel:
         self.root.add_child(box)
 
     # --- filling the widgets from the state ---------------------------------------
-    def sync(self, state, frame_pick: bool = False, worst_available: bool = False) -> None:
+    def sync(self, state, frame_pick: bool = False, worst_available: bool = False, worst_shown: bool = False) -> None:
         """Push ``state`` into every widget.
 
         Parameters
@@ -319,13 +337,15 @@ class Panel:
             The next click places the frame (the frame line says so).
         worst_available : bool
             The report has a metric for "Show worst cells".
+        worst_shown : bool
+            The camera is at the worst cells (the button takes it back).
         """
         self._sync_surfaces(state, frame_pick)
         self._sync_open_role(state)
         self._sync_landmarks(state)
         self._sync_history(state)
         self._sync_settings(state.document)
-        self._sync_mesh(state, worst_available)
+        self._sync_mesh(state, worst_available, worst_shown)
 
     def _sync_open_role(self, state) -> None:
         """On a change of mode, the role a surface opens into: the face in surface + landmarks
@@ -402,6 +422,11 @@ class Panel:
         lm = state.selected_landmark()
         if lm is not None:
             self.depth.set_value(lm.depth_mm)
+        self.paint_region.checked = state.brush == "add"
+        self.erase_region.checked = state.brush == "erase"
+        self.brush_radius.set_value(state.brush_radius_mm)
+        tissue = doc.settings.tissue
+        self.reset_region.enabled = bool(tissue.region_added or tissue.region_removed)
         placed = len(state.placed_landmarks())
         text = state.virtual_message
         if state.virtual is not None:
@@ -444,7 +469,7 @@ class Panel:
             else:
                 widgets[0].set_value(float(value))
 
-    def _sync_mesh(self, state, worst_available: bool) -> None:
+    def _sync_mesh(self, state, worst_available: bool, worst_shown: bool = False) -> None:
         busy = state.job is not None
         self.generate.enabled = not busy
         self.contact_row.visible = state.document.mode == "landmarks"
@@ -461,7 +486,8 @@ class Panel:
         if state.colour_by in self.colour_items:
             self.colour.selected_index = self.colour_items.index(state.colour_by)
         self.cut.double_value = state.cut_fraction
-        self.worst.enabled = worst_available and not busy
+        self.worst.enabled = (worst_available or worst_shown) and not busy
+        self.worst.text = "Back to the view" if worst_shown else "Show worst cells"
         self.stale.text = STALE_TEXT if state.mesh_stale else ""
         self.stale.visible = state.mesh_stale
         self.report.text = report_text(state)
@@ -477,5 +503,5 @@ def report_text(state) -> str:
     head = "\n".join([f"{mesh.n_cells} wedges, {mesh.n_points} nodes, face sets: {', '.join(mesh.face_sets)}",
                       *mesh_report_lines(state.mesh_result.report)])
     if not state.quality_report:
-        return head
-    return head + "\n" + quality_table(state.quality_report, state.document.mode)
+        return fit_width(head)
+    return fit_width(head + "\n" + quality_table(state.quality_report, state.document.mode))
