@@ -51,6 +51,11 @@ MARGIN_CELLS = 4
 #: Rounds of judging the region's new boundary faces (see :func:`_checked_region`).
 MAX_CHECK_ROUNDS = 6
 
+#: Where the air under the respirator's lowest wall is outside (under a lip, beyond the seal), a floor
+#: this far below that wall stands in for the head (mm): the checks then judge thin cells there, not
+#: the tall ones down to the jaw's side that had them leave out the sealed air above the lip.
+FLOOR_BELOW_WALL_MM = 2.0
+
 #: Height of the stack's one layer of outside air above everything (mm): only its connectivity is used.
 OUTSIDE_AIR_MM = 5.0
 
@@ -104,7 +109,8 @@ def mesh_sealed(s1: Surface, s2: Surface, settings: MeshSettings,
     from .mesh_result import MeshResult
     from .stack import DEADSPACE, mesh_cfd
 
-    stack = mesh_cfd(s1, s2, sealed_settings(settings), progress=progress, cancel=cancel)
+    stack = mesh_cfd(s1, s2, sealed_settings(settings), progress=progress, cancel=cancel, topmost_head=True,
+                     floor_outside_seal_mm=FLOOR_BELOW_WALL_MM)
     keep = stack.mesh.cell_zone == DEADSPACE
     if not keep.any():
         raise NoVolumeError(
@@ -261,7 +267,7 @@ def region_cells(mesh: VolumeMesh, keep: np.ndarray, surface_names: tuple, zone_
     # Name each boundary face: by its set in the stack (head, sides, caps), else by what lies across.
     set_names = list(mesh.face_sets)
     own_set = _set_of(rows, [mesh.face_sets[name] for name in set_names])
-    renamed = {"headform": name1, "lateral": "lateral", "cut": "lateral"}
+    renamed = {"headform": name1, "lateral": "lateral", "cut": "lateral", "floor": "lateral"}
     name_of = np.full(len(rows), "", dtype=object)
     for index, name in enumerate(set_names):
         if name in renamed or name.startswith(OPENING_NAME.format("")):

@@ -72,7 +72,8 @@ from typing import Callable
 import numpy as np
 
 from .cfd_interfaces import stack_levels
-from .edges import edge_slots
+from .components import connected_components
+from .edges import edge_incidence, edge_slots
 from .errors import NoVolumeError
 from .extrude import EDGE_TO_FACE
 from .footprint import Footprint, triangle_components
@@ -130,8 +131,18 @@ class StackResult:
 
 # --------------------------------------------------------------------------- helpers
 
-def head_heights(hits: RayHits, closed: bool, outward: int) -> tuple[np.ndarray, np.ndarray]:
+def head_heights(hits: RayHits, closed: bool, outward: int, topmost: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Head height (its last crossing, facing the respirator) of each column.
+
+    Parameters
+    ----------
+    hits : RayHits
+    closed : bool
+    outward : int
+    topmost : bool
+        Take the topmost sheet of a fold as the head (the air beneath it, under
+        the chin, is left out): only a miss, or a closed head's last crossing
+        entering it, is not ok.
 
     Returns
     -------
@@ -151,9 +162,9 @@ def head_heights(hits: RayHits, closed: bool, outward: int) -> tuple[np.ndarray,
     if closed:
         facing = np.zeros(n, dtype=np.int8)
         facing[has] = hits.facing[last] * outward
-        ok = (count == 2) & (facing > 0)
+        ok = (facing > 0) & ((count % 2 == 0) if topmost else (count == 2))
     else:
-        ok = count == 1
+        ok = has if topmost else count == 1
     return z, ok
 
 
@@ -161,7 +172,8 @@ def head_heights(hits: RayHits, closed: bool, outward: int) -> tuple[np.ndarray,
 
 def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = None,
              exterior: Surface | None = None, progress: Callable[[float, str], None] | None = None,
-             cancel: Callable[[], bool] | None = None) -> StackResult:
+             cancel: Callable[[], bool] | None = None, floor_outside_seal_mm: float | None = None,
+             topmost_head: bool = False) -> StackResult:
     """Mesh headform, respirator medium and outside air as one conforming stack.
 
     The stack of :mod:`mesher.stack_core` with the head, the respirator's
@@ -180,6 +192,18 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
         Default: the plane ``exterior_distance_mm`` above everything.
     progress, cancel : callable, optional
         As for :func:`mesher.pipeline.mesh_two_surfaces`.
+    floor_outside_seal_mm : float, optional
+        Beyond the line where the respirator seals against the head, under
+        a lower wall (a lip under the cup's side), raise the head to a floor
+        this many mm below that wall (:func:`_floor_head`): the air there is
+        outside, and the tall cells down to the side of the jaw had the
+        checks leave out the columns, and the sealed air above the lip with
+        them. Bottom faces there are the face set ``floor``. The sealed
+        region's choice.
+    topmost_head : bool
+        Where the head folds (the chin over the neck, seen along z), its
+        topmost sheet is the head (:func:`head_heights`); the sealed region's
+        choice, since the air under the chin is not sealed.
 
     Returns
     -------
@@ -201,7 +225,7 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
     frame, footprint, bounds = front.frame, front.footprint, front.bounds
     if front.turned:
         warnings_out.append("the respirator lay below the head along z; the frame was turned")
-    anchors = _anchors(front, head, respirator, exterior, settings)
+    anchors = _anchors(front, head, respirator, exterior, settings, topmost_head)
     stage("rays", 0.35)
 
     xy, tri = footprint.xy, footprint.triangles
@@ -221,11 +245,23 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
     seals = sample_edges(footprint, near, (front.local_points[0], head.triangles),
                          (front.local_points[1], respirator.triangles), front.outward[1] if front.closed[1] else 0,
                          settings.min_gap_mm)
+    floored = np.zeros(footprint.n_nodes, dtype=bool)
+    if floor_outside_seal_mm is not None:
+        under_lip = beyond_seal(footprint, seals.seal_keys()) & (walls.present.sum(axis=1) >= 2)
+        anchors, floored = _floor_head(anchors, under_lip, floor_outside_seal_mm)
+        tri_ok = anchors.node_ok[tri].all(axis=1)
+        steep[:] = False
+        steep[tri_ok] = triangle_slopes(xy, np.nan_to_num(anchors.z_head), tri[tri_ok]) > settings.max_slope
+        if floored.any():
+            area = float(footprint.triangle_areas()[floored[tri].all(axis=1)].sum())
+            warnings_out.append(f"beyond the seal, under the respirator's lip, a floor {floor_outside_seal_mm:g} mm "
+                                f"below the lip stands in for the head over {area:.0f} mm^2 (face set 'floor'; "
+                                "the air there is outside)")
     stage("seal", 0.4)
     assembled = assemble(
         frame, footprint, tri_ok & ~steep, settings,
         lambda act, previous, with_cells: _build(footprint, act, anchors.z_head, walls, anchors.z_ext, anchors.rule,
-                                                 settings, openings, seals, previous, with_cells),
+                                                 settings, openings, seals, previous, with_cells, floored),
         limits, settings.zone_names,
         lambda: (f"no columns to mesh: {head.source or head.name} is not under Segment K {bounds.tolist()} "
                  f"(or is steeper than slope {settings.max_slope} or folded everywhere)"),
@@ -329,11 +365,12 @@ class _Anchors:
     deep: np.ndarray
 
 
-def _anchors(front, head: Surface, respirator: Surface, exterior: Surface | None, settings: CfdSettings) -> _Anchors:
+def _anchors(front, head: Surface, respirator: Surface, exterior: Surface | None, settings: CfdSettings,
+             topmost_head: bool = False) -> _Anchors:
     """Head, respirator walls and exterior of every column (rules in the module docstring)."""
     footprint = front.footprint
     (hits_h, hits_r), (closed_h, closed_r), (out_h, out_r) = front.hits, front.closed, front.outward
-    z_head, head_ok = head_heights(hits_h, closed_h, out_h)
+    z_head, head_ok = head_heights(hits_h, closed_h, out_h, topmost_head)
     if closed_r:
         walls = shell_walls(hits_r, z_head, out_r, settings.max_walls, settings.min_gap_mm, settings.min_wall_mm)
     else:
@@ -361,6 +398,58 @@ def _anchors(front, head: Surface, respirator: Surface, exterior: Surface | None
         deep = node_ok & (z_head < z_ext - settings.domain_depth_mm)
         node_ok &= ~deep
     return _Anchors(z_head, head_ok, walls, z_ext, rule, node_ok, deep)
+
+
+def beyond_seal(footprint: Footprint, seal_keys: np.ndarray) -> np.ndarray:
+    """(p,) bool: nodes the border of Segment K reaches in projection without crossing a seal edge.
+
+    Base triangles are joined across every edge but those along which the
+    respirator touches the skin (:meth:`mesher.sealed.EdgeSamples.seal_keys`);
+    a node is beyond the seal when all its triangles are in pieces that
+    touch the border.
+    """
+    tri, n = footprint.triangles, footprint.n_nodes
+    keys, inverse, _ = edge_incidence(tri, n)
+    open_edge = ~np.isin(keys, seal_keys)
+    inverse = inverse.ravel()
+    order = np.argsort(inverse, kind="stable")
+    edge = inverse[order]
+    same = (edge[1:] == edge[:-1]) & open_edge[edge[1:]]
+    labels = connected_components(len(tri), order[:-1][same] // 3, order[1:][same] // 3)
+    outer = np.zeros(len(tri), dtype=bool)
+    outer[np.unique(labels[footprint.on_border()[tri].any(axis=1)])] = True
+    beyond = np.ones(n, dtype=bool)
+    np.logical_and.at(beyond, tri.ravel(), np.repeat(outer[labels], 3))
+    return beyond
+
+
+def _floor_head(anchors: _Anchors, nodes: np.ndarray, floor_mm: float) -> tuple[_Anchors, np.ndarray]:
+    """Raise the head of some columns to a floor ``floor_mm`` below their lowest wall.
+
+    Only where that floor lies above the head (it is never lowered), and
+    where the column has a wall. The air between the head and the floor is
+    left out of the stack.
+
+    Parameters
+    ----------
+    anchors : _Anchors
+    nodes : (p,) bool
+        Footprint nodes whose head may be raised.
+    floor_mm : float
+
+    Returns
+    -------
+    anchors : _Anchors
+        With the raised heights.
+    floored : (p,) bool
+        The raised nodes.
+    """
+    walls, z_head = anchors.walls, anchors.z_head
+    floor = np.min(np.where(walls.present, walls.bottom, np.inf), axis=1) - floor_mm
+    floored = nodes & anchors.node_ok & np.isfinite(floor) & (z_head < floor)
+    z_new = z_head.copy()
+    z_new[floored] = floor[floored]
+    return replace(anchors, z_head=z_new), floored
 
 
 def _pad_slots(walls: Walls, n_slots: int) -> Walls:
@@ -434,7 +523,7 @@ def _medium_table(local_tri, walls: Walls) -> np.ndarray:
 
 
 #: Face-set kinds of the CFD stack.
-_KINDS = {"headform": "wall", "exterior": "patch", "lateral": "patch", "cut": "wall",
+_KINDS = {"headform": "wall", "floor": "wall", "exterior": "patch", "lateral": "patch", "cut": "wall",
           "respirator_inner": "interface", "respirator_outer": "interface", "respirator_edge": "interface"}
 
 #: Name of the cap over opening ``i`` of the respirator (a valve port).
@@ -443,13 +532,15 @@ OPENING_NAME = "opening_{}"
 
 def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all, rule: str,
            settings: CfdSettings, openings: np.ndarray, seals: EdgeSamples, previous: _Built | None = None,
-           with_cells: bool = True) -> _Built:
+           with_cells: bool = True, floored: np.ndarray | None = None) -> _Built:
     """Interfaces, levels and (``with_cells``) wedges, zones and face sets over the active base triangles.
 
     ``openings`` (t,) int64 labels the base triangles under each cap
     (:func:`mesher.sealed.opening_triangles`, -1 elsewhere); ``seals`` are
     the rays along the base edges that tell which side faces no air crosses
-    (:func:`mesher.sealed.sample_edges`).
+    (:func:`mesher.sealed.sample_edges`); ``floored`` (p,) bool the footprint
+    nodes whose head is a floor (:func:`_floor_head`): bottom faces with
+    such a corner are the face set ``floor``.
 
     With ``previous`` (a layout over a superset, during repair) its column
     heights are kept: the blends and fits are not redone, so the cells that
@@ -521,7 +612,10 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
         return np.where(~air | enclosed, MEDIUM, np.where(sealed, DEADSPACE, OUTSIDE)).astype(np.int32)
 
     def face_sets(extruded_sets, topology, zones):
-        sets = {"headform": extruded_sets["bottom"], "exterior": extruded_sets["top"]}
+        bottom = extruded_sets["bottom"]
+        on_floor = (np.zeros(len(bottom), dtype=bool) if floored is None
+                    else floored[columns][local_tri].any(axis=1)[bottom[:, 0] // n_layers])
+        sets = {"headform": bottom[~on_floor], "floor": bottom[on_floor], "exterior": extruded_sets["top"]}
         lateral = extruded_sets["lateral"]
         on_hole = outer_side["hole"]
         sets["lateral"] = lateral[~on_hole]

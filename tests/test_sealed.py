@@ -7,6 +7,8 @@ NIOSH head with its placed mask, judged by an independent voxel flood fill
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -135,3 +137,37 @@ def test_niosh_deadspace_zone_lies_in_the_sealed_air(shared_data, niosh_voxels, 
     outside = covered_by(path, niosh_voxels.centres(~sealed)).sum() * 0.8 ** 3
     assert covered > 0.75
     assert outside < 0.02 * niosh_voxels.volume_mm3
+
+
+def _tilted(surface, degrees: float):
+    """The surface turned about the y axis (its walls then lean against z)."""
+    a = np.radians(degrees)
+    turn = np.array([[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]])
+    return dataclasses.replace(surface, points=surface.points @ turn.T)
+
+
+@pytest.mark.parametrize("degrees", [0.0, 20.0])
+def test_thin_cup_leaning_against_z_keeps_its_sealed_air(degrees):
+    """A 1 mm wall leaning 20 degrees off z runs between the corners of many base triangles, so one
+    cell holds air on both sides of it. Before such cells were split by the shell, the air leaked
+    through them to the outside and the whole deadspace was lost (121 of 12,331 mm^3); measured
+    now 98.5 % upright and 93 % leaning (the cells the wall passes through go to one side)."""
+    inner = 17.3
+    head = _tilted(plane_surface(z=0.0, size=100.0, n=10, name="head"), degrees)
+    cup = _tilted(cup_surface(outer=inner + 1.0, wall=1.0), degrees)
+    result = mesh_cfd(head, cup, cup_settings(bounds_xy=[[-45, -40], [45, 40]]))
+    box = (2 * inner) ** 2 * 10.3
+    volume = result.report["zone_volume_mm3"]["deadspace"]
+    assert 0.9 * box < volume < 1.02 * box
+    # The deadspace touches the outside air only through the port's cap.
+    mesh = result.mesh
+    topo = mesh.topology
+    for owner, neighbour in ((topo.tri_owner, topo.tri_neighbour), (topo.quad_owner, topo.quad_neighbour)):
+        inner_face = neighbour >= 0
+        zones = np.sort(np.column_stack([mesh.cell_zone[owner[inner_face]],
+                                         mesh.cell_zone[neighbour[inner_face]]]), axis=1)
+        between = (zones[:, 0] == DEADSPACE) & (zones[:, 1] == OUTSIDE)
+        capped = set(map(tuple, np.sort(np.column_stack([mesh.face_sets["opening_0"][:, 0],
+                                                         mesh.face_sets["opening_0"][:, 0] + 1]), axis=1).tolist()))
+        pairs = np.sort(np.column_stack([owner[inner_face], neighbour[inner_face]]), axis=1)[between]
+        assert all(tuple(p) in capped for p in pairs.tolist())

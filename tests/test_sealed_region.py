@@ -187,18 +187,20 @@ def niosh_sealed(shared_data):
 
 
 def test_niosh_sealed_region_against_the_voxel_flood_fill(niosh_sealed, niosh_voxels, tmp_path):
-    """Measured at 2 mm: 80.6 % of the sealed air meshed (between: 73 %), 2.6 cm^3 (1.1 %) outside it.
+    """Measured at 2 mm: 97.5 % of the sealed air meshed (between: 73 %), 3.8 cm^3 (1.6 %) outside it.
 
-    Guards what is reached; the target of 99 % needs the walls between columns
-    resolved (the lip's turn into the cup, the steep sides; see the README).
+    Guards what is reached. What is missed and what lies outside are the cells
+    a 1 mm shell passes through (each goes to the side most of it lies on),
+    and the cup's top lowered by the steep-wall rule; the target of 99 % needs
+    the walls to be column sides (see the README).
     """
     voxels = niosh_voxels
     path = tmp_path / "sealed.vtu"
     write_mesh(niosh_sealed.mesh, path, "vtu-linear")
     covered = covered_by(path, voxels.centres(voxels.sealed)).mean()
     outside = covered_by(path, voxels.centres(~voxels.sealed)).sum() * voxels.size_mm ** 3
-    assert covered > 0.78
-    assert outside < 0.015 * voxels.volume_mm3
+    assert covered > 0.965
+    assert outside < 0.02 * voxels.volume_mm3
     assert niosh_sealed.report["region"]["sealed_mm3"] == pytest.approx(niosh_sealed.mesh.cell_volumes().sum())
 
 
