@@ -1,9 +1,11 @@
 """Integer and float tables as ASCII bytes, built by table look-up, and written in order from threads.
 
 Text mesh formats spend their time formatting numbers. Here a whole table
-becomes one byte array: integers as zero-padded hexadecimal, two digits per
-gather from a table of "00" .. "ff"; floats as fixed-point decimals, three
-digits per gather from "000" .. "999"; no Python loop over rows. Large tables
+becomes one byte array: integers as zero-padded hexadecimal, four digits per
+gather from a table of "0000" .. "ffff"; floats as fixed-point decimals, three
+digits and the blank, sign or point before them per gather; each gather is
+stored as one word (an unaligned strided view of the block); no Python loop
+over rows. Large tables
 are formatted in chunks of :data:`CHUNK_ROWS` rows, which
 :func:`write_in_order` formats on threads while writing them in order.
 """
@@ -15,14 +17,42 @@ import numpy as np
 from ..errors import ExportError
 from ..threads import pool_size
 
-#: "00" .. "ff" and "000" .. "999": formatting by table look-up, two hex or
-#: three decimal digits per gather.
-_HEX_PAIRS = np.frombuffer("".join(f"{i:02x}" for i in range(256)).encode(), dtype=np.uint8).reshape(256, 2)
-_HEX_PAIR_CODES = _HEX_PAIRS.copy().view(np.uint16).ravel()
-_DEC_TRIPLES = np.frombuffer("".join(f"{i:03d}" for i in range(1000)).encode(), dtype=np.uint8).reshape(1000, 3)
-
 #: Rows formatted at a time (a few MB of text).
 CHUNK_ROWS = 200_000
+
+_BLANK, _NEWLINE = ord(" "), ord("\n")
+
+
+def _char_codes(texts: list[str], dtype) -> np.ndarray:
+    """Equal-length ASCII strings as little-endian words: one gather writes a whole string."""
+    return np.frombuffer("".join(texts).encode("ascii"), dtype=np.dtype(dtype).newbyteorder("<")).astype(dtype)
+
+
+#: Hex digits "00" .. "ff" (two bytes) and "0000" .. "ffff" (four bytes) as words.
+_HEX2 = _char_codes([f"{i:02x}" for i in range(256)], np.uint16)
+_HEX4 = _char_codes([f"{i:04x}" for i in range(1 << 16)], np.uint32)
+
+#: Three decimal digits and the character before them, as 4-byte words, one row
+#: per role of the triple in a number (index ``role * 1000 + triple``).
+#: Words are stored right to left, each covering the last digit of the triple to
+#: its left, which is stored after it; so the character before is only kept
+#: where nothing is stored after it: a leading triple's blank or sign, a
+#: fraction's point. A blank triple before a three-digit negative one ends in
+#: its minus sign.
+_INNER, _LEAD, _LEAD_NEGATIVE, _BLANKS, _BLANKS_MINUS, _AFTER_POINT = range(6)
+_DEC_WORDS = np.concatenate([
+    _char_codes([f" {i:03d}" for i in range(1000)], np.uint32),
+    _char_codes([f"{i:>4d}" for i in range(1000)], np.uint32),
+    _char_codes([f"{'-' + str(i):>4}" for i in range(1000)], np.uint32),
+    _char_codes(["    "] * 1000, np.uint32),
+    _char_codes(["   -"] * 1000, np.uint32),
+    _char_codes([f".{i:03d}" for i in range(1000)], np.uint32),
+])
+
+
+def _words(block: np.ndarray, offset: int, stride: int, dtype, count: int) -> np.ndarray:
+    """A view of ``count`` words of ``dtype`` in a uint8 ``block``, ``stride`` bytes apart (unaligned)."""
+    return np.ndarray((count,), dtype=dtype, buffer=block, offset=offset, strides=(stride,))
 
 
 def hex_width(max_value: int) -> int:
@@ -33,9 +63,11 @@ def hex_width(max_value: int) -> int:
 def hex_lines(values: np.ndarray, width: int, prefix: bytes = b"") -> bytes:
     """Format an integer table as zero-padded lowercase hex, one row per line.
 
-    Fixed widths let the whole block be built as one byte array by table
-    look-up (no Python loop over rows); leading zeros are valid hexadecimal for
-    every reader.
+    Fixed widths let the whole block be built as one byte array: the block
+    starts as blanks and line ends, and every column's digits are stored four
+    (or two) at a time as one word gathered from a table of ``"0000"`` ..
+    ``"ffff"``; no Python loop over rows. Leading zeros are valid hexadecimal
+    for every reader.
 
     Parameters
     ----------
@@ -53,23 +85,31 @@ def hex_lines(values: np.ndarray, width: int, prefix: bytes = b"") -> bytes:
     """
     values = np.asarray(values)
     n_rows, n_cols = values.shape
-    n_bytes = width // 2
+    if width % 2:
+        raise ValueError(f"width must be even, got {width}")
     field = width + 1
     lead = len(prefix)
+    line = lead + n_cols * field
     out = []
     for start in range(0, n_rows, CHUNK_ROWS):
-        chunk = values[start:start + CHUNK_ROWS].astype(np.int64, copy=False)
+        chunk = values[start:start + CHUNK_ROWS]
         rows = len(chunk)
-        pairs = np.empty((rows, n_cols, n_bytes), dtype=np.uint16)
-        for k in range(n_bytes):
-            pairs[:, :, k] = _HEX_PAIR_CODES[(chunk >> (8 * (n_bytes - 1 - k))) & 255]
-        block = np.empty((rows, lead + n_cols * field), dtype=np.uint8)
-        if lead:
-            block[:, :lead] = np.frombuffer(prefix, dtype=np.uint8)
-        body = block[:, lead:].reshape(rows, n_cols, field)
-        body[:, :, :width] = pairs.view(np.uint8).reshape(rows, n_cols, width)
-        body[:, :, width] = ord(" ")
-        body[:, -1, width] = ord("\n")
+        block = np.full((rows, line), _BLANK, dtype=np.uint8)
+        block[:, -1] = _NEWLINE
+        for at, char in enumerate(prefix):  # column by column: a broadcast row copy is slower
+            block[:, at] = char
+        for column in range(n_cols):
+            value = chunk[:, column].astype(np.uint64 if width > 8 else np.uint32, copy=False)
+            left = width  # digits still to store, right to left
+            while left:
+                digits = 4 if left >= 4 else 2
+                left -= digits
+                table, dtype = (_HEX4, np.uint32) if digits == 4 else (_HEX2, np.uint16)
+                shift = 4 * (width - left - digits)
+                piece = value >> value.dtype.type(shift) if shift else value
+                if left:  # the leftmost digits need no mask: values are below 16 ** width
+                    piece = piece & value.dtype.type((1 << 4 * digits) - 1)
+                _words(block, lead + column * field + left, line, dtype, rows)[...] = table.take(piece)
         out.append(block.tobytes())
     return b"".join(out)
 
@@ -79,8 +119,10 @@ def decimal_lines(values: np.ndarray, decimals: int = 9) -> bytes:
 
     Each number is right-aligned in a common width (blanks before the sign), so
     the block needs no Python loop over values; ``decimals`` digits after the
-    point (9: 1e-9 mm, far below any mesh size). Digits are looked up three
-    at a time.
+    point (9: 1e-9 mm, far below any mesh size). Digits are stored three at a
+    time with the character before them, as one 4-byte word gathered from a
+    table (:data:`_DEC_WORDS`): the blanks, the sign and the point come with
+    the digits.
 
     Parameters
     ----------
@@ -108,31 +150,40 @@ def decimal_lines(values: np.ndarray, decimals: int = 9) -> bytes:
     int_width = 3 * int_triples
     field = 1 + int_width + 1 + decimals  # sign or blank, digits, point, decimals
     line_len = n_cols * (field + 1)
-    powers = 10 ** np.arange(1, int_width + 1, dtype=np.int64)  # 10, 100, ...: digit counts by search
     out = []
     for start in range(0, n_rows, CHUNK_ROWS):
         chunk = values[start:start + CHUNK_ROWS].ravel()
+        count = len(chunk)
         scaled = np.rint(np.abs(chunk) * scale).astype(np.int64)
         whole, frac = np.divmod(scaled, scale)
-        chars = np.empty((len(chunk), field + 1), dtype=np.uint8)
-        chars[:, 0] = ord(" ")
-        for j in range(int_triples):
-            column = 1 + 3 * j
-            chars[:, column:column + 3] = _DEC_TRIPLES[(whole // 10 ** (3 * (int_triples - 1 - j))) % 1000]
-        # Leading zeros become blanks; a minus sign takes the blank before the first digit.
-        n_digits = np.searchsorted(powers, whole, side="right") + 1
-        lead = int_width - n_digits
-        digits = chars[:, 1:1 + int_width]
-        digits[np.arange(int_width)[None, :] < lead[:, None]] = ord(" ")
-        negative = np.flatnonzero((chunk < 0) & (scaled > 0))
-        chars[negative, lead[negative]] = ord("-")
-        chars[:, 1 + int_width] = ord(".")
-        for j in range(decimals // 3):
-            column = 2 + int_width + 3 * j
-            chars[:, column:column + 3] = _DEC_TRIPLES[(frac // 10 ** (decimals - 3 - 3 * j)) % 1000]
-        chars[:, field] = ord(" ")
-        block = chars.reshape(-1, line_len)
-        block[:, -1] = ord("\n")
+        block = np.full((count // n_cols, line_len), _BLANK, dtype=np.uint8)
+        block[:, -1] = _NEWLINE
+
+        def store(at, words):  # the 4-byte word whose digits start at ``at`` + 1 in every field
+            _words(block, at, field + 1, np.uint32, count)[...] = _DEC_WORDS.take(words)
+
+        frac = frac.astype(np.uint32)
+        for j in reversed(range(decimals // 3)):  # right to left: each word covers the digit before it
+            triple = (frac // np.uint32(10 ** (decimals - 3 - 3 * j))) % np.uint32(1000)
+            store(1 + int_width + 3 * j, triple + (1000 * (_AFTER_POINT if j == 0 else _INNER)))
+        # The leading triple (first non-zero, or the last) is blank-padded and takes
+        # the sign; triples before it are blank. Rounded to zero: no sign.
+        negative = (chunk < 0) & (scaled > 0)
+        lead_role = np.where(negative, _LEAD_NEGATIVE, _LEAD)
+        if int_triples == 1:
+            store(0, whole + 1000 * lead_role)
+        else:
+            leading = np.full(count, int_triples - 1, dtype=np.int64)  # index of the leading triple
+            for power in range(3, int_width, 3):
+                leading -= whole >= 10 ** power
+            # Its minus sign sits before it when it has three digits: in the blank triple before.
+            minus_before = negative & (whole >= 10 ** (3 * (int_triples - 1 - leading) + 2))
+            blank_role = np.where(minus_before, _BLANKS_MINUS, _BLANKS)
+            for j in reversed(range(int_triples)):
+                triple = (whole // 10 ** (int_width - 3 - 3 * j)) % 1000
+                role = np.where(j == leading, lead_role, _INNER)
+                role = np.where(j == leading - 1, blank_role, np.where(j < leading, _BLANKS, role))
+                store(3 * j, triple + 1000 * role)
         out.append(block.tobytes())
     return b"".join(out)
 

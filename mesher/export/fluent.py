@@ -53,7 +53,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ExportError
+from ..errors import ExportError, InternalError
 from ..indexing import index_dtype
 from ..volume import VolumeMesh, faces_to_nodes
 from . import register_format
@@ -282,16 +282,31 @@ class _FaceLines:
     id_width: int
 
     def __call__(self, faces: np.ndarray, nodes: np.ndarray, size: int, offset: int) -> bytes:
-        """The lines of some faces of one shape (``faces`` index ``nodes``; face ``faces + offset`` overall)."""
+        """The lines of some faces of one shape (``faces`` index ``nodes``; face ``faces + offset`` overall).
+
+        The faces are all on the boundary or all interior, as the faces of a
+        zone are (:func:`_face_zones`).
+        """
         global_faces = faces.astype(np.int64) + offset
-        flip = self.boundary[global_faces]
-        table = np.empty((len(faces), size + 2), dtype=np.int64)
-        rows = nodes[faces] + 1
-        table[:, :size] = np.where(flip[:, None], rows[:, ::-1], rows)
-        own_id = self.cell_id[self.owner[global_faces]]
-        table[:, size] = np.where(flip, own_id, self.cell_id[np.maximum(self.neighbour[global_faces], 0)])
-        table[:, size + 1] = np.where(flip, 0, own_id)
-        return hex_lines(table, self.id_width, prefix=b"%d " % size)
+        flip = self.boundary.take(global_faces)
+        on_boundary = bool(flip.any())
+        if on_boundary and not flip.all():
+            raise InternalError("a chunk of Fluent face lines mixes boundary and interior faces")
+        own_id = self.cell_id.take(self.owner.take(global_faces))
+        # A column-major table, filled column by column (contiguous columns for
+        # hex_lines); np.take gathers rows over ten times faster than nodes[faces].
+        table = np.empty((size + 2, len(faces)), dtype=np.uint32 if self.id_width <= 8 else np.uint64)
+        corners = np.take(nodes, faces, axis=0)
+        for k in range(size):
+            np.add(corners[:, size - 1 - k if on_boundary else k], 1, out=table[k], casting="unsafe")
+        del corners
+        if on_boundary:
+            table[size] = own_id
+            table[size + 1] = 0
+        else:
+            table[size] = self.cell_id.take(self.neighbour.take(global_faces))
+            table[size + 1] = own_id
+        return hex_lines(table.T, self.id_width, prefix=b"%d " % size)
 
 
 def _pieces(mesh: VolumeMesh, topo, cell_sections: list, groups: list, zone_entries: list,
