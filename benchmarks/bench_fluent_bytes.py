@@ -1,7 +1,8 @@
 """Fluent export time against the time to write its bytes (issue 19: at most 3x at 10 M wedges).
 
 For each size, a box of wedges (tests/synthetic.py ``block_wedge_mesh``: a
-triangle grid extruded in 10 layers, three face sets) is built, and its face
+triangle grid extruded in 10 layers over 240 x 120 x 20 mm, three face sets)
+is built, and its face
 topology and wedge volumes are found before any timing, as the mesher hands
 them to the exporter. Then, interleaved ``--repeat`` times:
 
@@ -59,7 +60,8 @@ def box_mesh(millions: float):
     triangles = millions * 1e6 / LAYERS
     ny = max(1, round((triangles / 4) ** 0.5))  # nx = 2 ny: 2 nx ny triangles
     nx = max(1, round(triangles / (2 * ny)))
-    mesh = block_wedge_mesh(nx, ny, LAYERS, size=(2.0 * nx, 2.0 * ny, 20.0), origin=(-float(nx), -float(ny), 40.0))
+    # Face-sized (coordinates below 1000 mm, as a mesh of a face has): finer cells, not a larger box.
+    mesh = block_wedge_mesh(nx, ny, LAYERS, size=(240.0, 120.0, 20.0), origin=(-120.0, -60.0, 40.0))
     mesh.topology  # noqa: B018 - found once, as the mesher's known topology
     mesh.cell_volumes()
     return mesh

@@ -194,16 +194,21 @@ def write_in_order(out, pieces, workers: int = 2, ahead: int = 3) -> None:
     Parameters
     ----------
     out : binary file
-    pieces : iterable of bytes or callable
+    pieces : iterable of bytes or callable, or a function returning one
         Callables take no argument and return bytes; they run on ``workers``
         threads (numpy's formatting work releases the GIL), at most
         ``ahead`` of them waiting to be written, so memory stays bounded.
+        A function is given the pool's ``submit`` and returns the iterable:
+        the pieces can then start other work on the same threads early and
+        wait for its result (work already submitted, so it cannot starve).
     """
     from collections import deque
     from concurrent.futures import ThreadPoolExecutor
 
     workers = pool_size(workers)
     with ThreadPoolExecutor(max_workers=workers) as pool:
+        if callable(pieces):
+            pieces = pieces(pool.submit)
         waiting = deque()
         for piece in pieces:
             waiting.append(pool.submit(piece) if callable(piece) else piece)

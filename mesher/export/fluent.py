@@ -146,9 +146,31 @@ def _assign_face_sets(mesh: VolumeMesh, topo, n_tri: int) -> tuple[np.ndarray, l
 
 def write_fluent(mesh: VolumeMesh, path: Path) -> None:
     """Write a :class:`VolumeMesh` as an ASCII Fluent mesh (see the module docstring)."""
+    if mesh.topology.overused:
+        raise ExportError(f"{mesh.topology.overused} faces are shared by more than two wedges; "
+                          "the mesh is not conforming")
+    with open(path, "wb") as out:
+        write_in_order(out, functools.partial(_pieces, mesh))
+
+
+def _zones(mesh: VolumeMesh) -> tuple[list, list, list, "_FaceLines"]:
+    """Cell and face zones, and the formatter of face lines: what the file needs after its nodes.
+
+    Returns
+    -------
+    cell_sections, zone_entries : list
+        As :func:`_cell_zones` gives them.
+    groups : list
+        As :func:`_face_zones` gives them.
+    face_lines : _FaceLines
+
+    Raises
+    ------
+    ExportError
+        Face sets that share faces or mix boundary and interior faces, or zone
+        names that collide once cleaned.
+    """
     topo = mesh.topology
-    if topo.overused:
-        raise ExportError(f"{topo.overused} faces are shared by more than two wedges; the mesh is not conforming")
     cell_id, cell_sections, zone_entries = _cell_zones(mesh)
     owner = np.concatenate([topo.tri_owner, topo.quad_owner])
     neighbour = np.concatenate([topo.tri_neighbour, topo.quad_neighbour])
@@ -158,8 +180,7 @@ def write_fluent(mesh: VolumeMesh, path: Path) -> None:
     if len(set(used_names)) != len(used_names):
         raise ExportError(f"zone names collide after cleaning for Fluent: {', '.join(used_names)}")
     face_lines = _FaceLines(owner, neighbour, boundary, cell_id, hex_width(max(mesh.n_points, mesh.n_cells)))
-    with open(path, "wb") as out:
-        write_in_order(out, _pieces(mesh, topo, cell_sections, groups, zone_entries, face_lines))
+    return cell_sections, zone_entries, groups, face_lines
 
 
 def _cell_zones(mesh: VolumeMesh) -> tuple[np.ndarray, list, list]:
@@ -309,26 +330,22 @@ class _FaceLines:
         return hex_lines(table.T, self.id_width, prefix=b"%d " % size)
 
 
-def _pieces(mesh: VolumeMesh, topo, cell_sections: list, groups: list, zone_entries: list,
-            face_lines: _FaceLines):
+def _pieces(mesh: VolumeMesh, submit):
     """The file in order: bytes, or callables that format a chunk of it (for :func:`write_in_order`).
+
+    The zones (:func:`_zones`) are found on the writer's threads while the
+    nodes, which do not need them, are formatted.
 
     Parameters
     ----------
     mesh : VolumeMesh
-    topo : FaceTopology
-        ``mesh.topology``.
-    cell_sections, zone_entries : list
-        As :func:`_cell_zones` gives them.
-    groups : list
-        As :func:`_face_zones` gives them; face zones take the zone ids after
-        the cell zones, in this order.
-    face_lines : _FaceLines
+    submit : callable
+        The writer's ``submit`` (``concurrent.futures.Executor.submit``).
     """
+    zones = submit(_zones, mesh)
+    topo = mesh.topology
     n_tri = len(topo.tri_nodes)
     n_points = mesh.n_points
-    zone_entries = list(zone_entries)
-    next_id = 2 + len(cell_sections)
     yield b'(0 "pentamesh layered wedge mesh, units mm")\n(2 3)\n'
     yield f"(10 (0 1 {n_points:x} 0 3))\n".encode()
     yield f"(10 (1 1 {n_points:x} 1 3)(\n".encode()
@@ -336,6 +353,9 @@ def _pieces(mesh: VolumeMesh, topo, cell_sections: list, groups: list, zone_entr
     for start in range(0, n_points, CHUNK_ROWS):
         yield functools.partial(decimal_lines, points[start:start + CHUNK_ROWS])
     yield b"))\n"
+    cell_sections, zone_entries, groups, face_lines = zones.result()
+    # Face zones take the zone ids after the cell zones, in the order of ``groups``.
+    next_id = 2 + len(cell_sections)
     yield f"(12 (0 1 {mesh.n_cells:x} 0))\n".encode()
     for zone_id, lo, hi in cell_sections:
         yield f"(12 ({zone_id:x} {lo:x} {hi:x} 1 6))\n".encode()
