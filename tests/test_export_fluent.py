@@ -187,6 +187,64 @@ def test_decimal_formatter_aligns_every_width(magnitude):
     np.testing.assert_array_equal(np.array([line.split() for line in lines], float), np.round(values, 9))
 
 
+@pytest.mark.parametrize("width", [2, 4, 6, 8, 10])
+def test_hex_formatter_writes_what_python_formats(width):
+    """Byte for byte against Python's own formatting, every width (two-digit and four-digit words)."""
+    from mesher.export.ascii_tables import hex_lines
+
+    rng = np.random.default_rng(width)
+    top = 16 ** width
+    ids = rng.integers(0, top, size=(300, 5))
+    ids[0], ids[1] = 0, top - 1
+    for prefix in (b"", b"4 "):
+        expected = "".join(prefix.decode() + " ".join(f"{v:0{width}x}" for v in row) + "\n" for row in ids)
+        assert hex_lines(ids, width, prefix=prefix).decode() == expected
+
+
+@pytest.mark.parametrize("magnitude", [0.5, 99.0, 999.0, 5000.0, 123456.0, 3e7, 9.9e8])
+def test_decimal_formatter_writes_what_python_formats(magnitude):
+    """Byte for byte against Python's formatting of the same rounded integers: blanks, signs, points.
+
+    Each number is ``rint(|x| 1e9)`` split into whole and fraction, signed
+    unless it rounds to zero, right-aligned in the width of the largest; the
+    values include minus signs before a three-digit leading group of digits
+    (``-123.4`` among numbers of six integer digits), and numbers below 1e-9.
+    """
+    from mesher.export.ascii_tables import decimal_lines
+
+    rng = np.random.default_rng(int(magnitude))
+    values = rng.uniform(-magnitude, magnitude, (300, 3))
+    values[:20] *= 10.0 ** -rng.integers(0, 12, size=(20, 3))
+    values[20] = [-magnitude, magnitude, -4e-10]
+    values[21] = [-0.0, -123.4, -12.3]
+    values[22] = [-123456.7, -999.9999999996, 1.5]
+    values = values[np.abs(values).max(axis=1) <= magnitude]
+    scaled = np.rint(np.abs(values) * 1e9).astype(np.int64)
+    texts = [[("-" if x < 0 and q > 0 else "") + f"{q // 10 ** 9}.{q % 10 ** 9:09d}" for x, q in zip(row, qs)]
+             for row, qs in zip(values, scaled)]
+    int_digits = max(len(t.lstrip("-").split(".")[0]) for row in texts for t in row)
+    field = 1 + 3 * -(-int_digits // 3) + 1 + 9
+    expected = "".join(" ".join(f"{t:>{field}}" for t in row) + "\n" for row in texts)
+    assert decimal_lines(values).decode() == expected
+
+
+def test_write_in_order_lets_pieces_start_work_early():
+    """A function of ``submit`` gets the pool: work it starts first is waited for in order."""
+    import io
+
+    from mesher.export.ascii_tables import write_in_order
+
+    def pieces(submit):
+        later = submit(lambda: b"found early")
+        yield b"a"
+        yield from (lambda i=i: b"%d" % i for i in range(5))
+        yield later.result()
+
+    out = io.BytesIO()
+    write_in_order(out, pieces, ahead=1)
+    assert out.getvalue() == b"a01234found early"
+
+
 def test_write_in_order_keeps_the_order_and_raises():
     import io
 
