@@ -166,11 +166,11 @@ def test_hex_and_decimal_formatters_round_trip():
 
     rng = np.random.default_rng(7)
     ids = rng.integers(0, 2**24, size=(1000, 5))
-    lines = hex_lines(ids, 6, prefix=b"4 ").decode().splitlines()
+    lines = bytes(hex_lines(ids, 6, prefix=b"4 ")).decode().splitlines()
     back = np.array([[int(v, 16) for v in line.split()] for line in lines])
     assert (back[:, 0] == 4).all() and np.array_equal(back[:, 1:], ids)
     values = np.concatenate([rng.uniform(-1000, 1000, (500, 3)), [[-0.0, -1e-12, 999.9999999996]]])
-    text = decimal_lines(values).decode()
+    text = bytes(decimal_lines(values)).decode()
     np.testing.assert_allclose(np.array(text.split(), float).reshape(-1, 3), values, atol=5e-10, rtol=0)
 
 
@@ -182,7 +182,7 @@ def test_decimal_formatter_aligns_every_width(magnitude):
     rng = np.random.default_rng(3)
     values = rng.uniform(-magnitude, magnitude, (400, 3))
     values[0] = [-magnitude, magnitude, -1e-10]
-    lines = decimal_lines(values).decode().splitlines()
+    lines = bytes(decimal_lines(values)).decode().splitlines()
     assert len({len(line) for line in lines}) == 1
     np.testing.assert_array_equal(np.array([line.split() for line in lines], float), np.round(values, 9))
 
@@ -198,7 +198,7 @@ def test_hex_formatter_writes_what_python_formats(width):
     ids[0], ids[1] = 0, top - 1
     for prefix in (b"", b"4 "):
         expected = "".join(prefix.decode() + " ".join(f"{v:0{width}x}" for v in row) + "\n" for row in ids)
-        assert hex_lines(ids, width, prefix=prefix).decode() == expected
+        assert bytes(hex_lines(ids, width, prefix=prefix)).decode() == expected
 
 
 @pytest.mark.parametrize("magnitude", [0.5, 99.0, 999.0, 5000.0, 123456.0, 3e7, 9.9e8])
@@ -225,7 +225,7 @@ def test_decimal_formatter_writes_what_python_formats(magnitude):
     int_digits = max(len(t.lstrip("-").split(".")[0]) for row in texts for t in row)
     field = 1 + 3 * -(-int_digits // 3) + 1 + 9
     expected = "".join(" ".join(f"{t:>{field}}" for t in row) + "\n" for row in texts)
-    assert decimal_lines(values).decode() == expected
+    assert bytes(decimal_lines(values)).decode() == expected
 
 
 def test_write_in_order_lets_pieces_start_work_early():

@@ -60,7 +60,7 @@ def hex_width(max_value: int) -> int:
     return 2 * max(1, (int(max_value).bit_length() + 7) // 8)
 
 
-def hex_lines(values: np.ndarray, width: int, prefix: bytes = b"") -> bytes:
+def hex_lines(values: np.ndarray, width: int, prefix: bytes = b"") -> memoryview:
     """Format an integer table as zero-padded lowercase hex, one row per line.
 
     Fixed widths let the whole block be built as one byte array: the block
@@ -80,8 +80,9 @@ def hex_lines(values: np.ndarray, width: int, prefix: bytes = b"") -> bytes:
 
     Returns
     -------
-    bytes
-        ``r`` lines, each ending in ``\n``.
+    memoryview
+        ``r`` lines, each ending in ``\n``: the bytes of one array (no copy
+        into a ``bytes`` object; files write it as it is).
     """
     values = np.asarray(values)
     n_rows, n_cols = values.shape
@@ -90,11 +91,12 @@ def hex_lines(values: np.ndarray, width: int, prefix: bytes = b"") -> bytes:
     field = width + 1
     lead = len(prefix)
     line = lead + n_cols * field
-    out = []
-    for start in range(0, n_rows, CHUNK_ROWS):
+    text = np.empty((n_rows, line), dtype=np.uint8)
+    for start in range(0, n_rows, CHUNK_ROWS):  # a few MB of temporaries at a time
         chunk = values[start:start + CHUNK_ROWS]
         rows = len(chunk)
-        block = np.full((rows, line), _BLANK, dtype=np.uint8)
+        block = text[start:start + rows]
+        block.fill(_BLANK)
         block[:, -1] = _NEWLINE
         for at, char in enumerate(prefix):  # column by column: a broadcast row copy is slower
             block[:, at] = char
@@ -110,11 +112,10 @@ def hex_lines(values: np.ndarray, width: int, prefix: bytes = b"") -> bytes:
                 if left:  # the leftmost digits need no mask: values are below 16 ** width
                     piece = piece & value.dtype.type((1 << 4 * digits) - 1)
                 _words(block, lead + column * field + left, line, dtype, rows)[...] = table.take(piece)
-        out.append(block.tobytes())
-    return b"".join(out)
+    return memoryview(text.reshape(-1))
 
 
-def decimal_lines(values: np.ndarray, decimals: int = 9) -> bytes:
+def decimal_lines(values: np.ndarray, decimals: int = 9) -> memoryview:
     """Format floats as fixed-point decimals, one row per line, built as one byte array.
 
     Each number is right-aligned in a common width (blanks before the sign), so
@@ -133,12 +134,13 @@ def decimal_lines(values: np.ndarray, decimals: int = 9) -> bytes:
 
     Returns
     -------
-    bytes
+    memoryview
+        The lines, as :func:`hex_lines` gives them.
     """
     values = np.asarray(values, dtype=np.float64)
     n_rows, n_cols = values.shape
     if n_rows == 0:
-        return b""
+        return memoryview(b"")
     if not np.isfinite(values).all() or np.abs(values).max() >= 1e9:
         raise ExportError("coordinates must be finite and below 1e9 mm in magnitude")
     if decimals % 3:
@@ -150,13 +152,14 @@ def decimal_lines(values: np.ndarray, decimals: int = 9) -> bytes:
     int_width = 3 * int_triples
     field = 1 + int_width + 1 + decimals  # sign or blank, digits, point, decimals
     line_len = n_cols * (field + 1)
-    out = []
+    text = np.empty((n_rows, line_len), dtype=np.uint8)
     for start in range(0, n_rows, CHUNK_ROWS):
         chunk = values[start:start + CHUNK_ROWS].ravel()
         count = len(chunk)
         scaled = np.rint(np.abs(chunk) * scale).astype(np.int64)
         whole, frac = np.divmod(scaled, scale)
-        block = np.full((count // n_cols, line_len), _BLANK, dtype=np.uint8)
+        block = text[start:start + CHUNK_ROWS]
+        block.fill(_BLANK)
         block[:, -1] = _NEWLINE
 
         def store(at, words):  # the 4-byte word whose digits start at ``at`` + 1 in every field
@@ -184,8 +187,7 @@ def decimal_lines(values: np.ndarray, decimals: int = 9) -> bytes:
                 role = np.where(j == leading, lead_role, _INNER)
                 role = np.where(j == leading - 1, blank_role, np.where(j < leading, _BLANKS, role))
                 store(3 * j, triple + 1000 * role)
-        out.append(block.tobytes())
-    return b"".join(out)
+    return memoryview(text.reshape(-1))
 
 
 def write_in_order(out, pieces, workers: int = 2, ahead: int = 3) -> None:
@@ -194,8 +196,9 @@ def write_in_order(out, pieces, workers: int = 2, ahead: int = 3) -> None:
     Parameters
     ----------
     out : binary file
-    pieces : iterable of bytes or callable, or a function returning one
-        Callables take no argument and return bytes; they run on ``workers``
+    pieces : iterable of bytes-like or callable, or a function returning one
+        Callables take no argument and return bytes-like objects (bytes, a
+        memoryview); they run on ``workers``
         threads (numpy's formatting work releases the GIL), at most
         ``ahead`` of them waiting to be written, so memory stays bounded.
         A function is given the pool's ``submit`` and returns the iterable:
@@ -203,7 +206,7 @@ def write_in_order(out, pieces, workers: int = 2, ahead: int = 3) -> None:
         wait for its result (work already submitted, so it cannot starve).
     """
     from collections import deque
-    from concurrent.futures import ThreadPoolExecutor
+    from concurrent.futures import Future, ThreadPoolExecutor
 
     workers = pool_size(workers)
     with ThreadPoolExecutor(max_workers=workers) as pool:
@@ -214,6 +217,6 @@ def write_in_order(out, pieces, workers: int = 2, ahead: int = 3) -> None:
             waiting.append(pool.submit(piece) if callable(piece) else piece)
             while len(waiting) > ahead:
                 first = waiting.popleft()
-                out.write(first if isinstance(first, bytes) else first.result())
+                out.write(first.result() if isinstance(first, Future) else first)
         for piece in waiting:
-            out.write(piece if isinstance(piece, bytes) else piece.result())
+            out.write(piece.result() if isinstance(piece, Future) else piece)

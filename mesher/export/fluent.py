@@ -302,7 +302,7 @@ class _FaceLines:
     cell_id: np.ndarray
     id_width: int
 
-    def __call__(self, faces: np.ndarray, nodes: np.ndarray, size: int, offset: int) -> bytes:
+    def __call__(self, faces: np.ndarray, nodes: np.ndarray, size: int, offset: int) -> memoryview:
         """The lines of some faces of one shape (``faces`` index ``nodes``; face ``faces + offset`` overall).
 
         The faces are all on the boundary or all interior, as the faces of a
