@@ -17,8 +17,9 @@ import numpy as np
 from ..errors import ExportError
 from ..threads import pool_size
 
-#: Rows formatted at a time (a few MB of text).
-CHUNK_ROWS = 200_000
+#: Rows formatted at a time (about 3 MB of face lines: each thread's temporaries stay in
+#: cache; 65,536 took 10 to 20 % less CPU than 200,000 on 10 M wedges).
+CHUNK_ROWS = 1 << 16
 
 _BLANK, _NEWLINE = ord(" "), ord("\n")
 
