@@ -42,6 +42,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
+from mesher.resources import prefer_small_pages  # noqa: E402
+
+prefer_small_pages()  # as the command line does, before numpy loads
+
 from synthetic import block_wedge_mesh  # noqa: E402
 
 from mesher.export import write_mesh  # noqa: E402
