@@ -65,7 +65,10 @@ def sealed_settings(settings: MeshSettings) -> CfdSettings:
 
     One layer of outside air (only its connectivity matters), one across the
     respirator's walls, the settings' layer count in each air slot, every
-    piece kept, and the settings' grid, frame, slope and cell limits.
+    piece kept, the respirator's walls as found (not lowered where steep: the
+    region's cells split by the shell and its boundary judged again need no
+    lowering, and lowering the cup's top lost the air in its corners), and the
+    settings' grid, frame, slope and cell limits.
     """
     if not hasattr(settings.layers, "n"):
         raise ParameterError(f"layers {settings.layers!r} with region 'sealed'; expected a layer count")
@@ -77,7 +80,8 @@ def sealed_settings(settings: MeshSettings) -> CfdSettings:
         gap_layers=int(settings.layers.n), wall_layers=1, outside_layers=UniformCount(1),
         smoothing=smoothing, max_slope=settings.max_slope, min_component_cells=settings.min_component_cells,
         keep_pieces="all", max_skewness=settings.max_cell_skewness, max_aspect_ratio=settings.max_aspect_ratio,
-        max_squish=settings.max_squish, zone_names=(settings.zone_name, "medium", "outside"), frame=settings.frame)
+        max_squish=settings.max_squish, zone_names=(settings.zone_name, "medium", "outside"), frame=settings.frame,
+        max_wall_slope=None)
 
 
 def mesh_sealed(s1: Surface, s2: Surface, settings: MeshSettings,

@@ -187,20 +187,20 @@ def niosh_sealed(shared_data):
 
 
 def test_niosh_sealed_region_against_the_voxel_flood_fill(niosh_sealed, niosh_voxels, tmp_path):
-    """Measured at 2 mm: 97.5 % of the sealed air meshed (between: 73 %), 3.8 cm^3 (1.6 %) outside it.
+    """Measured at 2 mm: 98.6 % of the sealed air meshed (between: 73 %), 2.9 cm^3 (1.3 %) outside it
+    (99.3 % and 1.0 % at 1 mm, benchmarks/sealed_coverage.py).
 
-    Guards what is reached. What is missed and what lies outside are the cells
-    a 1 mm shell passes through (each goes to the side most of it lies on),
-    and the cup's top lowered by the steep-wall rule; the target of 99 % needs
-    the walls to be column sides (see the README).
+    Guards what is reached. What is missed and what lies outside at 2 mm are
+    the cells a 1 mm shell passes through (each goes to the side most of it
+    lies on): half a 2 mm cell along every wall.
     """
     voxels = niosh_voxels
     path = tmp_path / "sealed.vtu"
     write_mesh(niosh_sealed.mesh, path, "vtu-linear")
     covered = covered_by(path, voxels.centres(voxels.sealed)).mean()
     outside = covered_by(path, voxels.centres(~voxels.sealed)).sum() * voxels.size_mm ** 3
-    assert covered > 0.965
-    assert outside < 0.02 * voxels.volume_mm3
+    assert covered > 0.98
+    assert outside < 0.016 * voxels.volume_mm3
     assert niosh_sealed.report["region"]["sealed_mm3"] == pytest.approx(niosh_sealed.mesh.cell_volumes().sum())
 
 
