@@ -327,12 +327,16 @@ def boundary_edges(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return rows // 3, rows % 3
 
 
-def triangle_components(triangles: np.ndarray, n_nodes: int) -> np.ndarray:
-    """(t,) int64: connected-component label of each triangle (sharing edges), numbered by smallest triangle."""
+def triangle_components(triangles: np.ndarray, n_nodes: int, closed_keys: np.ndarray | None = None) -> np.ndarray:
+    """(t,) int64: connected-component label of each triangle (sharing edges), numbered by smallest triangle.
+
+    ``closed_keys`` (k,) int64: edge keys (``min_node * n_nodes + max_node``)
+    across which triangles are not joined (a seal line).
+    """
     t = len(triangles)
     if t == 0:
         return np.zeros(0, dtype=np.int64)
-    _, inverse, _ = edge_incidence(triangles, n_nodes)
+    keys, inverse, _ = edge_incidence(triangles, n_nodes)
     inverse = inverse.ravel()
     # Join each triangle to the first triangle using the same edge.
     order = np.argsort(inverse, kind="stable")
@@ -341,6 +345,8 @@ def triangle_components(triangles: np.ndarray, n_nodes: int) -> np.ndarray:
     first = np.maximum.accumulate(np.where(starts, np.arange(len(order)), 0))
     a, b = order // 3, order[first] // 3
     joined = a != b
+    if closed_keys is not None and len(closed_keys):
+        joined &= ~np.isin(keys, closed_keys)[sorted_edges]
     return connected_components(t, a[joined], b[joined])
 
 

@@ -72,8 +72,7 @@ from typing import Callable
 import numpy as np
 
 from .cfd_interfaces import stack_levels
-from .components import connected_components
-from .edges import edge_incidence, edge_slots
+from .edges import edge_slots
 from .errors import NoVolumeError
 from .extrude import EDGE_TO_FACE
 from .footprint import Footprint, triangle_components
@@ -409,13 +408,7 @@ def beyond_seal(footprint: Footprint, seal_keys: np.ndarray) -> np.ndarray:
     touch the border.
     """
     tri, n = footprint.triangles, footprint.n_nodes
-    keys, inverse, _ = edge_incidence(tri, n)
-    open_edge = ~np.isin(keys, seal_keys)
-    inverse = inverse.ravel()
-    order = np.argsort(inverse, kind="stable")
-    edge = inverse[order]
-    same = (edge[1:] == edge[:-1]) & open_edge[edge[1:]]
-    labels = connected_components(len(tri), order[:-1][same] // 3, order[1:][same] // 3)
+    labels = triangle_components(tri, n, seal_keys)
     outer = np.zeros(len(tri), dtype=bool)
     outer[np.unique(labels[footprint.on_border()[tri].any(axis=1)])] = True
     beyond = np.ones(n, dtype=bool)

@@ -338,6 +338,10 @@ def test_boundary_edges_and_components():
     bow = np.array([[0, 1, 2], [2, 3, 4]])
     labels = triangle_components(bow, 5)
     assert labels[0] != labels[1]
+    # A square's two triangles part along a closed edge (a seal line), and only there.
+    square = np.array([[0, 1, 2], [0, 2, 3]])
+    assert len(set(triangle_components(square, 4, closed_keys=np.array([0 * 4 + 2])).tolist())) == 2
+    assert len(set(triangle_components(square, 4, closed_keys=np.array([0 * 4 + 1])).tolist())) == 1
 
 
 @pytest.mark.parametrize("grid, refine, expected", [(1.0, None, 0), (1.0, 1.0, 0), (2.0, 1.0, 1), (5.0, 0.625, 3)])
