@@ -148,9 +148,9 @@ def landmark_region(points: np.ndarray, triangles: np.ndarray, landmarks: np.nda
     -------
     TissueRegion
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
+
+    from .components import connected_components
 
     if not (np.isfinite(margin_mm) and margin_mm > 0):
         raise ParameterError(f"tissue region margin {margin_mm!r} mm; expected a positive number")
@@ -168,9 +168,7 @@ def landmark_region(points: np.ndarray, triangles: np.ndarray, landmarks: np.nda
     edges = edges[inside[edges].all(axis=1)]
     front = inside & (normals[:, 2] > 0)
     facing_edges = edges[front[edges].all(axis=1)]
-    graph = coo_matrix((np.ones(len(facing_edges)), (facing_edges[:, 0], facing_edges[:, 1])),
-                       shape=(len(points), len(points)))
-    _, label = connected_components(graph, directed=False)
+    label = connected_components(len(points), facing_edges[:, 0], facing_edges[:, 1])
     keep = front & np.isin(label, label[seeds[front[seeds]]])
     for _ in range(GROW_RINGS):
         reached = keep[edges].any(axis=1)
@@ -289,10 +287,9 @@ def painted_region(base: TissueRegion, points: np.ndarray, triangles: np.ndarray
         landmark outside the region or on its edge, a piece of the region
         without a landmark.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
+    from .components import connected_components
     from .edges import edge_incidence
 
     n_read = int(origin.max()) + 1 if len(origin) else 0
@@ -330,8 +327,7 @@ def painted_region(base: TissueRegion, points: np.ndarray, triangles: np.ndarray
             raise ParameterError(f"{names[i]} lies {where} the painted tissue region; its depth needs skin around "
                                  "it: paint over it or reset the region")
     edges = triangles[mask][:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
-    graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(len(points), len(points)))
-    _, label = connected_components(graph, directed=False)
+    label = connected_components(len(points), edges[:, 0], edges[:, 1])
     pieces = np.unique(label[in_region])
     orphans = np.setdiff1d(pieces, label[landmark_vertices])
     if len(orphans):
