@@ -491,3 +491,32 @@ def test_paint_the_tissue_region_with_the_brush_and_undo(display, tmp_path):
         assert not state["settings"]["tissue"].get("region_added")
     finally:
         app.close()
+
+
+def test_show_worst_cells_then_back_to_the_view(display, tmp_path):
+    """Generate, "Show worst cells" moves the camera to them, pressed again ("Back to the view") it
+    returns the camera to where it was."""
+    from app.backend import MesherBackend
+    from app.controller import Controller, NullView
+    from app.state import AppState
+
+    ctl = Controller(AppState(), MesherBackend(), NullView(), threaded=False)
+    ctl.open_demo()
+    ctl.set_mode("two_surfaces")  # the demo's face and cup; its panel keeps the mesh section in view
+    session = tmp_path / "cup.pentamesh"
+    assert ctl.save_session(session), ctl.view.errors
+    app = App(display, tmp_path, args=[str(session)])
+    try:
+        app.until(lambda s: s["mode"] == "two_surfaces", "the two-surface session")
+        app.click_until(*app.widget_point("generate"), lambda s: s["mesh_cells"] > 0, "the mesh")
+        start = app.state()
+        eye = np.array(start["camera_eye"])
+        moved = app.click_until(*app.widget_point("worst"),
+                                lambda s: np.linalg.norm(np.array(s["camera_eye"]) - eye) > 1.0, "the camera at the worst cells")
+        assert moved["last_error"] == ""
+        back = app.click_until(*app.widget_point("worst"),
+                               lambda s: np.linalg.norm(np.array(s["camera_eye"]) - eye) < 1e-3, "the camera back")
+        np.testing.assert_allclose(back["camera_eye"], eye, atol=1e-3)
+        np.testing.assert_allclose(back["camera_centre"], start["camera_centre"], atol=1e-3)
+    finally:
+        app.close()
