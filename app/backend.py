@@ -177,12 +177,15 @@ class MesherBackend:
         return run_contact(face, landmarks, respirator, self.mesh_settings(document), ContactSettings(press_mm=press_mm),
                            folder, inputs={"face": str(face.source), "respirator": str(respirator.source)})
 
-    def quality(self, mesh) -> tuple[dict, dict | None]:
+    def quality(self, mesh, cancel=None) -> tuple[dict, dict | None]:
         """Per-cell metrics ``{name: (k,) float64}`` and
-        ``mesher.quality_report.quality_report`` (both from the mesh's cached quality)."""
+        ``mesher.quality_report.quality_report`` (both from the mesh's cached quality);
+        ``cancel()`` True stops them between blocks (``mesher.stages.Cancelled``)."""
         from mesher.quality_report import quality_report
+        from mesher.stages import StageClock
 
-        return mesh.quality.as_dict(), quality_report(mesh)
+        checkpoint = StageClock(cancel=cancel).checkpoint
+        return mesh.compute_quality(checkpoint).as_dict(), quality_report(mesh, checkpoint=checkpoint)
 
     def export_formats(self) -> list[tuple[str, str, tuple]]:
         """(name, description, extensions) of every registered mesh format."""

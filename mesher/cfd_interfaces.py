@@ -243,8 +243,9 @@ def node_slopes(xy: np.ndarray, local_tri: np.ndarray, heights: np.ndarray) -> n
     return out
 
 
-def stack_levels(xy, local_tri, z_head, walls: Walls, z_ext, rule: str, settings: CfdSettings):
-    """Interfaces, anchors and node heights of the columns of one build (see the module docstring)."""
+def stack_levels(xy, local_tri, z_head, walls: Walls, z_ext, rule: str, settings: CfdSettings, checkpoint=None):
+    """Interfaces, anchors and node heights of the columns of one build (see the module docstring);
+    ``checkpoint`` is called during the smoothing (Cancel)."""
     top_of_stuff = np.fmax(z_head, np.max(np.where(walls.present, walls.top, -np.inf), axis=1))
     n_out = settings.outside_layers.n_layers(z_ext - top_of_stuff)
     clearance = z_ext - top_of_stuff
@@ -278,6 +279,6 @@ def stack_levels(xy, local_tri, z_head, walls: Walls, z_ext, rule: str, settings
         parts.append(levels_j if j == 0 else levels_j[:, 1:])
     levels = np.concatenate(parts, axis=1)
     interface_levels = np.concatenate([[0], np.cumsum(slot_layers)])
-    levels, smooth_info = smooth_levels(xy, levels, local_tri, tuple(interface_levels), settings.smoothing)
+    levels, smooth_info = smooth_levels(xy, levels, local_tri, tuple(interface_levels), settings.smoothing, checkpoint)
     exterior_summary = {"rule": rule, "min": float(z_ext.min()), "max": float(z_ext.max())}
     return interfaces, anchored, lowered, levels, slot_layers, interface_levels, smooth_info, exterior_summary

@@ -138,7 +138,7 @@ def _block_checks(points_t, cc_t, nodes, own, nei):
 
 
 def foam_face_checks(points: np.ndarray, wedges: np.ndarray, topology: FaceTopology | None = None,
-                     cells: np.ndarray | None = None) -> FoamFaceChecks:
+                     cells: np.ndarray | None = None, checkpoint=None) -> FoamFaceChecks:
     """OpenFOAM's skewness and non-orthogonality of every face.
 
     Boundary faces get OpenFOAM's boundary skewness (the owner centre mirrored
@@ -173,7 +173,13 @@ def foam_face_checks(points: np.ndarray, wedges: np.ndarray, topology: FaceTopol
         blocks = [needed[start:start + BLOCK_FACES] for start in range(0, len(needed), BLOCK_FACES)]
         for rows, centres in zip(blocks, pool.map(lambda r: _wedge_centroids_t(points_t, wedges[r]), blocks)):
             cc_t[:, rows] = centres
-        results = list(pool.map(lambda job: _block_checks(points_t, cc_t, *job), jobs))
+        check = checkpoint or (lambda: None)
+
+        def block(job):
+            check()
+            return _block_checks(points_t, cc_t, *job)
+
+        results = list(pool.map(block, jobs))
     return FoamFaceChecks(np.concatenate([job[1] for job in jobs]), np.concatenate([job[2] for job in jobs]),
                           np.concatenate([r[0] for r in results]), np.concatenate([r[1] for r in results]))
 
@@ -208,10 +214,12 @@ def foam_aspect_ratio(points: np.ndarray, wedges: np.ndarray, topology: FaceTopo
     return np.maximum(cartesian, hydraulic)
 
 
-def foam_summary(points: np.ndarray, wedges: np.ndarray, topology: FaceTopology | None = None) -> dict:
-    """The figures checkMesh prints, as pentamesh computes them (JSON-ready)."""
+def foam_summary(points: np.ndarray, wedges: np.ndarray, topology: FaceTopology | None = None,
+                 checkpoint=None) -> dict:
+    """The figures checkMesh prints, as pentamesh computes them (JSON-ready); ``checkpoint``
+    is called between blocks of faces (Cancel)."""
     topology = topology or face_topology(wedges)
-    checks = foam_face_checks(points, wedges, topology)
+    checks = foam_face_checks(points, wedges, topology, checkpoint=checkpoint)
     internal = checks.neighbour >= 0
     non_orth = checks.non_orthogonality_deg[internal]
     aspect = foam_aspect_ratio(points, wedges, topology)

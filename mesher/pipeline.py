@@ -118,7 +118,7 @@ def mesh_two_surfaces(s1: Surface, s2: Surface, settings: MeshSettings | None = 
     assembled = assemble(
         frame, footprint, areas.active, settings,
         lambda act, previous, with_cells: _build_columns(footprint, columns, act, rule, smoothing, settings,
-                                                         previous, with_cells),
+                                                         previous, with_cells, stage.checkpoint),
         limits, (settings.zone_name,), nothing_left, checkpoint=stage.checkpoint)
     stage("build", 0.9)
     stage("assemble", 1.0)
@@ -216,13 +216,14 @@ _KINDS = {"bottom": "wall", "top": "wall", "lateral": "patch"}
 
 
 def _build_columns(footprint, columns, active, rule, smoothing, settings, previous: _Built | None = None,
-                   with_cells: bool = True) -> _Built:
+                   with_cells: bool = True, checkpoint=None) -> _Built:
     """Levels, smoothing and (``with_cells``) wedges over the active base triangles (local frame).
 
     With ``previous`` (a layout over a superset of the active triangles,
     during repair) its node heights are kept as they are: the columns left
     are a subset, their levels stay valid, and re-smoothing would only move
-    cells that already passed the checks.
+    cells that already passed the checks. ``checkpoint`` is called during the
+    smoothing (Cancel).
     """
     used_nodes, xy, local_tri = columns_over(footprint, active)
     z1, z2 = columns.z1[used_nodes], columns.z2[used_nodes]
@@ -239,7 +240,7 @@ def _build_columns(footprint, columns, active, rule, smoothing, settings, previo
             np.minimum.at(local_size, local_tri.ravel(), np.repeat(footprint.triangle_size_mm[active], 3))
             wall_cap = settings.wall_layer_cells * local_size
         levels, capped = column_levels(z1, z2, rule, n_layers, wall_cap)
-        levels, smooth_info = smooth_levels(xy, levels, local_tri, (0, n_layers), smoothing)
+        levels, smooth_info = smooth_levels(xy, levels, local_tri, (0, n_layers), smoothing, checkpoint)
     layout = ColumnLayout(used_nodes, xy, local_tri, levels)
     built = _Built(layout, z1, z2, capped, smooth_info)
     if not with_cells:

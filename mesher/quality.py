@@ -225,6 +225,7 @@ def cell_quality(
     wedges: np.ndarray | None = None,
     topology: FaceTopology | None = None,
     workers: int | None = None,
+    checkpoint=None,
 ) -> CellQuality:
     """Compute every quality metric of every wedge.
 
@@ -241,6 +242,8 @@ def cell_quality(
         Threads working on blocks of cells (numpy releases the GIL in its
         loops); by default 1: on this 2-core machine two threads were slower
         (memory-bound), measured in benchmarks/bench_quality.py.
+    checkpoint : callable, optional
+        Called before each block of cells or faces; raises to stop (Cancel).
 
     Returns
     -------
@@ -263,7 +266,7 @@ def cell_quality(
                  for (nodes, owner, neighbour), cosine in zip(faces, cosines)
                  for start in range(0, len(owner), FACE_BLOCK)]
     # The face jobs need every centroid: all cell jobs finish first.
-    _run(cell_jobs, face_jobs, workers=pool_size(workers or 1), threaded=n_cells > BLOCK_CELLS)
+    _run(cell_jobs, face_jobs, workers=pool_size(workers or 1), threaded=n_cells > BLOCK_CELLS, checkpoint=checkpoint)
     with np.errstate(**_QUIET):  # NaN cosines of degenerate cells
         for (_, owner, neighbour), cosine in zip(faces, cosines):
             np.minimum.at(ortho, owner, cosine)
@@ -335,17 +338,24 @@ def _face_block(points_t: np.ndarray, centroid_t: np.ndarray, nodes: np.ndarray,
     cosine[neighbour[block] < 0] = np.inf
 
 
-def _run(*job_lists, workers: int, threaded: bool) -> None:
+def _run(*job_lists, workers: int, threaded: bool, checkpoint=None) -> None:
     """Run lists of jobs (callables without arguments) one list after the other.
 
     With ``workers > 1`` and ``threaded``, each list runs on a pool of
     ``workers`` threads and is finished before the next starts.
+    ``checkpoint`` is called before each job (what it raises stops the run).
     """
+    check = checkpoint or (lambda: None)
+
+    def run(job):
+        check()
+        job()
+
     if workers > 1 and threaded:
         with ThreadPoolExecutor(max_workers=workers) as pool:
             for jobs in job_lists:
-                list(pool.map(lambda job: job(), jobs))
+                list(pool.map(run, jobs))
     else:
         for jobs in job_lists:
             for job in jobs:
-                job()
+                run(job)

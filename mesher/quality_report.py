@@ -115,7 +115,8 @@ def metric_summary(info, values: np.ndarray, centroid: np.ndarray, worst: int = 
     }
 
 
-def quality_report(mesh, quality: CellQuality | None = None, topology=None, worst: int = WORST_CELLS) -> dict:
+def quality_report(mesh, quality: CellQuality | None = None, topology=None, worst: int = WORST_CELLS,
+                   checkpoint=None) -> dict:
     """The quality section of a report, JSON-ready.
 
     Parameters
@@ -145,7 +146,7 @@ def quality_report(mesh, quality: CellQuality | None = None, topology=None, wors
 
         topology = topology or mesh.topology
         quality = quality or (mesh.quality if topology is mesh.topology else cell_quality(mesh, topology=topology))
-        openfoam = foam_summary(mesh.points, mesh.wedges, topology)
+        openfoam = foam_summary(mesh.points, mesh.wedges, topology, checkpoint=checkpoint)
     elif quality is None:
         quality = cell_quality(mesh, topology=topology)
     metrics = {

@@ -27,6 +27,8 @@ Two methods (``Smoothing.method``):
 
 from __future__ import annotations
 
+from typing import Callable
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -144,7 +146,7 @@ def column_graph(triangles: np.ndarray, n_cols: int) -> ColumnGraph:
 
 
 def smooth_levels(xy: np.ndarray, levels: np.ndarray, triangles: np.ndarray, fixed_levels,
-                  settings: Smoothing) -> tuple[np.ndarray, dict]:
+                  settings: Smoothing, checkpoint: Callable[[], None] | None = None) -> tuple[np.ndarray, dict]:
     """Smooth the node heights of a column mesh along z, by ``settings.method``.
 
     Parameters
@@ -158,6 +160,8 @@ def smooth_levels(xy: np.ndarray, levels: np.ndarray, triangles: np.ndarray, fix
     fixed_levels : sequence of int
         Levels that never move (0, n and zone interfaces).
     settings : Smoothing
+    checkpoint : callable, optional
+        Called between iterations; raises to stop (``StageClock.checkpoint``, Cancel).
 
     Returns
     -------
@@ -170,6 +174,7 @@ def smooth_levels(xy: np.ndarray, levels: np.ndarray, triangles: np.ndarray, fix
         ``max_skewness_after``.
     """
     z = np.array(levels, dtype=np.float64, copy=True)
+    checkpoint = checkpoint or _no_checkpoint
     if settings.iterations == 0 or z.shape[1] <= 2:
         return z, {"method": settings.method, "frozen_steps": 0, "max_move_mm": 0.0}
     n_cols, n_levels = z.shape
@@ -185,11 +190,11 @@ def smooth_levels(xy: np.ndarray, levels: np.ndarray, triangles: np.ndarray, fix
     terms = face_terms(plan, start)
     before = cells_of_faces(terms)
     laplacian = _laplacian(graph, settings.vertical)
-    zt, frozen_steps = _taubin(zt, movable, gap, laplacian, settings)
+    zt, frozen_steps = _taubin(zt, movable, gap, laplacian, settings, checkpoint)
     if settings.method == "quality":
         from .smooth_quality import improve_cells
 
-        zt = improve_cells(plan, start, terms, zt, movable, gap, laplacian, settings)
+        zt = improve_cells(plan, start, terms, zt, movable, gap, laplacian, settings, checkpoint)
     after = cells_of_faces(face_terms(plan, zt))
     info = {"method": settings.method, "frozen_steps": frozen_steps, "max_move_mm": float(np.abs(zt - start).max()),
             "cells_worse": int((after > before + 1e-12).sum()), "cells_better": int((after < before - 1e-12).sum()),
@@ -197,10 +202,16 @@ def smooth_levels(xy: np.ndarray, levels: np.ndarray, triangles: np.ndarray, fix
     return np.ascontiguousarray(zt.T), info
 
 
-def _taubin(zt: np.ndarray, movable: np.ndarray, gap: np.ndarray, laplacian, settings: Smoothing):
+def _no_checkpoint() -> None:
+    """No Cancel to honour."""
+
+
+def _taubin(zt: np.ndarray, movable: np.ndarray, gap: np.ndarray, laplacian, settings: Smoothing,
+            checkpoint: Callable[[], None] = _no_checkpoint):
     """The paper's Taubin iterations on level-major heights (L, c); returns them and the column steps refused."""
     frozen_steps = 0
     for _ in range(settings.iterations):
+        checkpoint()
         for factor in (settings.lam, settings.mu):
             step = laplacian(zt)
             step *= factor

@@ -147,7 +147,7 @@ class _Class:
 
 
 def improve_cells(plan: PlanTriangles, start: np.ndarray, terms: np.ndarray, smoothed: np.ndarray, movable: np.ndarray,
-                  gap: np.ndarray, laplacian, settings) -> np.ndarray:
+                  gap: np.ndarray, laplacian, settings, checkpoint=None) -> np.ndarray:
     """Level-major heights (L, c): the Taubin result ``smoothed`` taken back where it spoils a cell,
     then improved node by node (see the module docstring).
 
@@ -167,7 +167,10 @@ def improve_cells(plan: PlanTriangles, start: np.ndarray, terms: np.ndarray, smo
     laplacian : callable
         ``laplacian(zt) -> (L, c)``, as :func:`mesher.smooth._laplacian`.
     settings : Smoothing
+    checkpoint : callable, optional
+        Called between rounds and sweeps; raises to stop (Cancel).
     """
+    checkpoint = checkpoint or (lambda: None)
     rows = np.flatnonzero(movable)
     if len(rows) == 0:
         return start.copy()
@@ -180,9 +183,9 @@ def improve_cells(plan: PlanTriangles, start: np.ndarray, terms: np.ndarray, smo
     near = _nodes_at(plan, terms > NEAR_SKEWNESS, movable, start.shape[1]).any(axis=0)
     for _ in range(NEAR_RINGS):
         near[plan.triangles[near[plan.triangles].any(axis=1)].ravel()] = True
-    zt = take_back(plan, start, np.where(near, smoothed, start), bound, gap, incidence)
+    zt = take_back(plan, start, np.where(near, smoothed, start), bound, gap, incidence, checkpoint)
     skewed = _nodes_at(plan, terms > ACTIVE_SKEWNESS, movable, start.shape[1])
-    return quality_sweeps(plan, zt, bound.ravel(), skewed, incidence, rows, gap, laplacian, settings)
+    return quality_sweeps(plan, zt, bound.ravel(), skewed, incidence, rows, gap, laplacian, settings, checkpoint)
 
 
 #: Taubin's moves are kept this many rings of columns around the nodes at a
@@ -205,7 +208,7 @@ HALVINGS = 1
 
 
 def take_back(plan: PlanTriangles, start: np.ndarray, smoothed: np.ndarray, bound: np.ndarray,
-              gap: np.ndarray, incidence: "_Incidence") -> np.ndarray:
+              gap: np.ndarray, incidence: "_Incidence", checkpoint=lambda: None) -> np.ndarray:
     """``start + a * (smoothed - start)`` with a per node, 1 where no face around it breaks its budget.
 
     Each round finds the level faces over ``bound`` (L, t) and the gaps under
@@ -224,6 +227,7 @@ def take_back(plan: PlanTriangles, start: np.ndarray, smoothed: np.ndarray, boun
     rows, tris = np.nonzero(moved[:, triangles].any(axis=2))  # every face that changed
     columns = np.arange(n_cols)  # whose gaps to check
     for round_ in range(4 * start.size):
+        checkpoint()
         over = face_terms_at(plan, zt, rows, tris) > bound[rows, tris]
         nodes = [np.repeat(rows[over], 3) * n_cols + triangles[tris[over]].ravel()]
         gap_rows, at = np.nonzero(np.diff(zt[:, columns], axis=0) < gap[:, columns])
@@ -268,7 +272,7 @@ class _Incidence:
 
 
 def quality_sweeps(plan: PlanTriangles, zt: np.ndarray, bound: np.ndarray, skewed: np.ndarray, incidence: _Incidence,
-                   rows: np.ndarray, gap: np.ndarray, laplacian, settings) -> np.ndarray:
+                   rows: np.ndarray, gap: np.ndarray, laplacian, settings, checkpoint=lambda: None) -> np.ndarray:
     """Level-major heights (L, c) after ``settings.iterations`` node-by-node sweeps from ``zt``.
 
     ``bound``: the faces' budgets, flattened (L * t,); ``skewed`` (L, c):
@@ -284,6 +288,7 @@ def quality_sweeps(plan: PlanTriangles, zt: np.ndarray, bound: np.ndarray, skewe
     # a quarter of them has stopped (a stopped node tries no step: room 0).
     parts = [(np.arange(len(cls.counts)), cls) for cls in classes]
     for _ in range(settings.iterations):
+        checkpoint()
         target = laplacian(zt)
         target *= settings.lam
         target += zt

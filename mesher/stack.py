@@ -260,7 +260,8 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
     assembled = assemble(
         frame, footprint, tri_ok & ~steep, settings,
         lambda act, previous, with_cells: _build(footprint, act, anchors.z_head, walls, anchors.z_ext, anchors.rule,
-                                                 settings, openings, seals, previous, with_cells, floored),
+                                                 settings, openings, seals, previous, with_cells, floored,
+                                                 stage.checkpoint),
         limits, settings.zone_names,
         lambda: (f"no columns to mesh: {head.source or head.name} is not under Segment K {bounds.tolist()} "
                  f"(or is steeper than slope {settings.max_slope} or folded everywhere)"),
@@ -525,7 +526,7 @@ OPENING_NAME = "opening_{}"
 
 def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all, rule: str,
            settings: CfdSettings, openings: np.ndarray, seals: EdgeSamples, previous: _Built | None = None,
-           with_cells: bool = True, floored: np.ndarray | None = None) -> _Built:
+           with_cells: bool = True, floored: np.ndarray | None = None, checkpoint=None) -> _Built:
     """Interfaces, levels and (``with_cells``) wedges, zones and face sets over the active base triangles.
 
     ``openings`` (t,) int64 labels the base triangles under each cap
@@ -533,7 +534,8 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
     the rays along the base edges that tell which side faces no air crosses
     (:func:`mesher.sealed.sample_edges`); ``floored`` (p,) bool the footprint
     nodes whose head is a floor (:func:`_floor_head`): bottom faces with
-    such a corner are the face set ``floor``.
+    such a corner are the face set ``floor``. ``checkpoint`` is called during
+    the smoothing (Cancel).
 
     With ``previous`` (a layout over a superset, during repair) its column
     heights are kept: the blends and fits are not redone, so the cells that
@@ -551,7 +553,7 @@ def _build(footprint: Footprint, active, z_head_all, walls_all: Walls, z_ext_all
         smooth_info, exterior_summary = previous.smooth_info, previous.exterior_summary
     else:
         interfaces, anchored, lowered, levels, slot_layers, interface_levels, smooth_info, exterior_summary = stack_levels(
-            xy, local_tri, z_head_all[columns], walls, z_ext_all[columns], rule, settings)
+            xy, local_tri, z_head_all[columns], walls, z_ext_all[columns], rule, settings, checkpoint)
     layout = ColumnLayout(columns, xy, local_tri, levels)
     built = _Built(layout, interfaces, anchored, lowered, slot_layers, interface_levels, smooth_info, exterior_summary)
     if not with_cells:

@@ -152,6 +152,15 @@ class VolumeMesh:
 
         return cell_quality(self, topology=self.topology)
 
+    def compute_quality(self, checkpoint=None):
+        """:attr:`quality`, computed now if it is not yet, calling ``checkpoint``
+        between blocks of cells (what it raises, e.g. Cancel, stops it and caches nothing)."""
+        if "quality" not in self.__dict__:
+            from .quality import cell_quality
+
+            self.__dict__["quality"] = cell_quality(self, topology=self.topology, checkpoint=checkpoint)
+        return self.quality
+
     @functools.cached_property
     def _volumes(self) -> np.ndarray:
         if self.known_volumes is not None:

@@ -343,6 +343,49 @@ def test_cancel_inside_the_build_stops_before_the_wedges(monkeypatch):
     assert pressed and not built
 
 
+def test_cancel_during_the_smoothing_stops_it(monkeypatch):
+    """Cancel pressed during the first smoothing iteration stops at the next one, before any wedge."""
+    import mesher.pipeline
+    import mesher.smooth
+    from mesher.pipeline import Cancelled, MeshSettings, mesh_two_surfaces
+
+    pressed, built, steps = [], [], []
+    make = mesher.smooth._laplacian
+
+    def counting(graph, vertical):
+        laplacian = make(graph, vertical)
+
+        def step(zz):
+            steps.append(True)
+            pressed.append(True)  # the user presses Cancel while the smoothing runs
+            return laplacian(zz)
+
+        return step
+
+    extrude = mesher.pipeline.extrude_cells
+    monkeypatch.setattr(mesher.smooth, "_laplacian", counting)
+    monkeypatch.setattr(mesher.pipeline, "extrude_cells", lambda *a, **k: built.append(True) or extrude(*a, **k))
+    with pytest.raises(Cancelled):
+        mesh_two_surfaces(*_pair(), MeshSettings(grid_mm=2.0), cancel=lambda: bool(pressed))
+    # One Taubin iteration (two steps), then the next iteration's checkpoint stopped it (10 would run).
+    assert len(steps) == 2 and not built
+
+
+def test_cancel_during_the_quality_of_a_mesh_caches_nothing():
+    """The application's quality step (metrics and report) stops between blocks on Cancel, and the
+    mesh keeps no half-made quality; without Cancel it is computed and cached."""
+    from app.backend import MesherBackend
+    from mesher.pipeline import Cancelled, MeshSettings, mesh_two_surfaces
+
+    mesh = mesh_two_surfaces(*_pair(), MeshSettings(grid_mm=2.0)).mesh
+    with pytest.raises(Cancelled):
+        MesherBackend().quality(mesh, cancel=lambda: True)
+    assert "quality" not in mesh.__dict__
+    metrics, report = MesherBackend().quality(mesh, cancel=lambda: False)
+    assert metrics["skewness"].shape == (mesh.n_cells,) and report["openfoam"]["max_skewness"] > 0
+    assert mesh.quality is mesh.compute_quality()
+
+
 def test_cancel_in_the_tissue_pipeline():
     from mesher.landmarks import snap_landmarks
     from mesher.pipeline import Cancelled

@@ -63,7 +63,7 @@ class MeshHandlers(HandlerBase):
             result = self.backend.generate(document, surfaces, progress=progress, cancel=self._cancel.is_set)
             if self._cancel.is_set():
                 raise Cancelled()
-            return (result, *self.backend.quality(result.mesh))
+            return (result, *self.backend.quality(result.mesh, cancel=self._cancel.is_set))
 
         self._run_in_worker("generate", compute, lambda out, exc: self._on_done(*(out or (None, None, None)), exc))
 
