@@ -11,6 +11,7 @@ cells) as PNG files.
 Run from the repository (``../shared`` beside it)::
 
     python benchmarks/sealed_coverage.py [--grids 2 1 0.5] [--voxel 0.8] [--pictures docs/images]
+        [--head ../shared/data/headforms/niosh_medium_20k_face.stl] [--regions sealed]
 """
 
 from __future__ import annotations
@@ -96,13 +97,16 @@ def main() -> int:
     parser.add_argument("--grids", type=float, nargs="+", default=[2.0, 1.0, 0.5])
     parser.add_argument("--voxel", type=float, default=0.8, help="voxel edge of the reference (mm)")
     parser.add_argument("--pictures", type=Path, help="write PNG coverage pictures here (needs matplotlib)")
+    parser.add_argument("--head", type=Path, default=HEAD, help="the headform (default: the whole NIOSH head)")
+    parser.add_argument("--regions", nargs="+", default=["between", "sealed"], choices=["between", "sealed"])
     args = parser.parse_args()
-    voxels = sealed_deadspace(HEAD, MASK, size_mm=args.voxel)
-    print(f"reference: sealed deadspace {voxels.volume_mm3 / 1000:.1f} cm^3 on {args.voxel} mm voxels")
-    s1, s2 = read_surfaces([HEAD, MASK])
+    voxels = sealed_deadspace(args.head, MASK, size_mm=args.voxel)
+    print(f"{args.head.name} + {MASK.name}: sealed deadspace {voxels.volume_mm3 / 1000:.1f} cm^3 "
+          f"on {args.voxel} mm voxels")
+    s1, s2 = read_surfaces([args.head, MASK])
     print(f"{'region':8} {'grid':>5} {'wedges':>9} {'volume cm3':>10} {'covered':>8} {'outside cm3':>11} {'mesh s':>7}")
     with tempfile.TemporaryDirectory() as tmp:
-        for region in ("between", "sealed"):
+        for region in args.regions:
             for grid in args.grids:
                 start = time.perf_counter()
                 result = mesh_two_surfaces(s1, s2, MeshSettings(grid_mm=grid, region=region))
