@@ -14,6 +14,12 @@ import numpy as np
 #: Rays start this far (mm) outside the skin point along the offset direction.
 RAY_OUTSIDE_MM = 1.0
 
+#: A landmark is a node of the mesh, so its ray runs exactly through a vertex
+#: or an edge, where float32 ray casting can slip between the triangles. Where
+#: it does, four rays this far (mm) to its sides are cast and the mean of those
+#: that meet both faces is taken (a landmark on the mesh's border has mesh on one side only).
+RAY_SIDE_MM = 1e-3
+
 
 def _first_hits(points: np.ndarray, triangles: np.ndarray, origins: np.ndarray, directions: np.ndarray) -> np.ndarray:
     """(k,) float64: distance (mm) along each ray to its first hit on the triangles; inf if none."""
@@ -28,6 +34,14 @@ def _first_hits(points: np.ndarray, triangles: np.ndarray, origins: np.ndarray, 
                         o3d.core.Tensor(triangles.astype(np.uint32)))
     rays = np.hstack([origins - shift, directions]).astype(np.float32)
     return scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
+
+
+def _thickness(mesh, start: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """(k,) float64: distance (mm) from the skin to the bone faces along each ray (start, -direction); nan if missed."""
+    t_skin = _first_hits(mesh.points, mesh.face_nodes("skin")[0], start, -directions)
+    t_bone = _first_hits(mesh.points, mesh.face_nodes("bone")[0], start, -directions)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isfinite(t_skin) & np.isfinite(t_bone), t_bone - t_skin, np.nan)
 
 
 def landmark_errors(mesh, names, skin_points: np.ndarray, directions: np.ndarray, depths: np.ndarray,
@@ -62,11 +76,21 @@ def landmark_errors(mesh, names, skin_points: np.ndarray, directions: np.ndarray
     skin_points = np.asarray(skin_points, dtype=np.float64).reshape(-1, 3)
     directions = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
     depths = np.asarray(depths, dtype=np.float64).reshape(-1)
-    start = skin_points + RAY_OUTSIDE_MM * directions
-    t_skin = _first_hits(mesh.points, mesh.face_nodes("skin")[0], start, -directions)
-    t_bone = _first_hits(mesh.points, mesh.face_nodes("bone")[0], start, -directions)
-    with np.errstate(invalid="ignore"):
-        thickness = t_bone - t_skin
+    thickness = _thickness(mesh, skin_points + RAY_OUTSIDE_MM * directions, directions)
+    missed = ~np.isfinite(thickness)
+    if missed.any():
+        side = np.cross(directions[missed], [1.0, 0.0, 0.0])
+        side[np.linalg.norm(side, axis=1) < 0.5] = np.cross(directions[missed], [0.0, 1.0, 0.0])[
+            np.linalg.norm(side, axis=1) < 0.5]
+        side /= np.linalg.norm(side, axis=1, keepdims=True)
+        other = np.cross(directions[missed], side)
+        offsets = [side, -side, other, -other]
+        start = skin_points[missed] + RAY_OUTSIDE_MM * directions[missed]
+        around = np.array([_thickness(mesh, start + RAY_SIDE_MM * o, directions[missed]) for o in offsets])
+        hit = np.isfinite(around)
+        total = np.where(hit, around, 0.0).sum(axis=0)
+        count = hit.sum(axis=0)
+        thickness[missed] = np.where(count > 0, total / np.maximum(count, 1), np.nan)
     meshed = np.isfinite(thickness)
     error = np.abs(thickness - depths)
     per = [{"name": name, "depth_mm": float(d), "thickness_mm": float(t) if ok else None,

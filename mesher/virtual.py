@@ -129,9 +129,14 @@ class VirtualSurface:
         The unit offset direction chosen at each landmark (+z, or its
         smoothed normal): the bone point of landmark ``i`` is
         ``skin.points[v] - thickness_mm[v] * landmark_directions[i]``
-        unless ``landmark_turned[i]``.
+        unless ``landmark_turned[i]``; then the bone surface is moved near it
+        so that it passes through the point at its depth along that direction
+        (``landmark_bone``, :mod:`mesher.landmark_meeting`) where it can be.
     landmark_turned : (p,) bool
         Landmarks whose direction the fold guard had to turn (see ``report["turned"]``).
+    landmark_bone : (p, 3) float64, optional
+        The point of the bone surface on each landmark's offset line at its
+        depth (None: each landmark's own bone vertex).
     clamped : (n,) bool, optional
         The skin vertices whose depth was clamped to half their distance to
         the skin on the other side (``report["clamped"]`` counts them); None
@@ -148,9 +153,13 @@ class VirtualSurface:
     landmark_directions: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     landmark_turned: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     clamped: np.ndarray | None = None
+    landmark_bone: np.ndarray | None = None
 
     def landmark_bone_points(self) -> np.ndarray:
-        """(p, 3) float64: the bone point under each landmark (mm)."""
+        """(p, 3) float64: the bone point under each landmark (mm): on its offset line at its
+        depth (its own bone vertex, or where a released landmark's bone was moved to)."""
+        if self.landmark_bone is not None:
+            return self.landmark_bone
         return self.surface.points[self.landmark_vertices]
 
 
@@ -377,14 +386,19 @@ class VirtualSurfaceBuilder:
                 f"{int(inherited.sum())} bone vertices lie above the skin along z where the skin itself "
                 "overhangs along z (under the nose tip) or is seen edge-on along z (tolerances.STEEP_SKIN_SLOPE)"
             )
-        turn = self._turn_report(lateral)
+        bone, landmark_bone, met = self._meet_released(bone, depth, lateral, clearance)
+        if met is not None:
+            depth = np.linalg.norm(self.face.points - bone, axis=1)
+        turn = self._turn_report(lateral, met)
         if turn["vertices"]:
             notes.append(
                 f"the normal offset of {turn['vertices']} of {self.face.n_points} vertices "
                 f"({100 * turn['fraction']:.0f}%) was turned towards -z (near a landmark, towards its direction), by up to {turn['max_angle_deg']:.0f} degrees "
                 f"(to pure -z at {turn['to_pure_z']}) so that the virtual surface does not fold"
-                + (f"; also at landmarks {', '.join(turn['landmarks'])}, whose depth is then not along their normal"
-                   if turn["landmarks"] else "; never at a landmark")
+                + (f"; also at landmarks {', '.join(turn['landmarks'])}" if turn["landmarks"] else "; never at a landmark")
+                + (f"; the bone was moved near {', '.join(turn['met_along_normal'])} so that their depth is still "
+                   "along their normal" if turn["met_along_normal"] else "")
+                + (f"; the depth of {', '.join(turn['not_met'])} is not along their normal" if turn["not_met"] else "")
             )
         if self.region is None and self.coverage < MIN_COVERAGE:
             notes.append(
@@ -397,14 +411,53 @@ class VirtualSurfaceBuilder:
         surface = Surface(bone, self.face.triangles, name=f"{self.face.name} bone ({self.method}, {self.offset})",
                           source=None, units="mm")
         depth.setflags(write=False)
-        report = self._report(depth, lateral, inherited)
+        report = self._report(depth, lateral, inherited, met)
         report["clamped"] = clamp
         if self.region is not None:
             report["region"] = self.region.describe()
         report["warnings"] = list(notes)
         return VirtualSurface(surface, depth, report, tuple(notes), self.region, self.face,
                               self._landmark_vertices, self.directions[self._landmark_vertices],
-                              lateral[self._landmark_vertices] < 1, clamped if clamped.any() else None)
+                              lateral[self._landmark_vertices] < 1, clamped if clamped.any() else None,
+                              landmark_bone)
+
+    def _meet_released(self, bone: np.ndarray, depth: np.ndarray, lateral: np.ndarray, clearance: np.ndarray):
+        """Move the bone through the point at each released landmark's depth along its normal
+        (:mod:`mesher.landmark_meeting`).
+
+        Returns
+        -------
+        bone : (n, 3) float64
+            The bone vertices, moved along z near the released landmarks.
+        points : (p, 3) float64 or None
+            The bone point on each landmark's normal at its depth (its own bone
+            vertex where its direction was kept, or where it was not met); None
+            when no landmark was released.
+        met : (p,) bool or None
+            Landmarks whose depth is along their normal; None when none was released.
+        """
+        from .landmark_meeting import meet_targets
+
+        vertices = self._landmark_vertices
+        released = lateral[vertices] < 1
+        if self.offset != "normal" or not released.any():
+            return bone, None, None
+        targets = self.face.points[vertices] - depth[vertices, None] * self.directions[vertices]
+        # Never through the skin: as the clamp, at most half the way to the skin on the other side.
+        limit = np.where(self._skin_folded_vertex, np.inf, np.maximum(0.5 * clearance, depth))
+
+        def acceptable(trial: np.ndarray) -> bool:
+            return bool((np.linalg.norm(self.face.points - trial, axis=1) <= limit + 1e-9).all())
+
+        keep = np.zeros(self.face.n_points, bool)
+        keep[vertices[~released]] = True
+        moved, met_released = meet_targets(bone, self.face.triangles, targets[released], depth[vertices][released],
+                                           acceptable, keep=keep)
+        met = ~released
+        met[released] = met_released
+        points = moved[vertices].copy()
+        points[released & met] = targets[released & met]
+        return moved, points, met
 
     def _lateral_fraction(self, fixed: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """(n,) float64 in [0, 1]: how much of the normal's lateral (xy) part each
@@ -450,9 +503,13 @@ class VirtualSurfaceBuilder:
             return np.zeros(self.face.n_triangles, bool), crossing
         # The mesher sees the bone along z: it must stay a height field with the
         # skin's orientation in xy (a flip there is a fold of the offset surface).
+        return self._folded(bone), crossing
+
+    def _folded(self, bone: np.ndarray) -> np.ndarray:
+        """(m,) bool: bone triangles whose xy orientation differs from their skin triangle's
+        (steep skin left out)."""
         xy_area = _xy_signed_area(bone[self.face.triangles])
-        folded = ~self._steep & (np.sign(xy_area) != np.sign(self._skin_xy_area))
-        return folded, crossing
+        return ~self._steep & (np.sign(xy_area) != np.sign(self._skin_xy_area))
 
     def _clearance(self, directions: np.ndarray, depth: np.ndarray) -> np.ndarray:
         """(n,) float64: distance (mm) from each skin vertex along minus its offset
@@ -514,7 +571,7 @@ class VirtualSurfaceBuilder:
             np.add.at(count, self.face.triangles[:, k], 1)
         return total / np.maximum(count, 1)
 
-    def _report(self, depth: np.ndarray, lateral: np.ndarray, inherited: np.ndarray) -> dict:
+    def _report(self, depth: np.ndarray, lateral: np.ndarray, inherited: np.ndarray, met=None) -> dict:
         nearest = self._nearest_landmark()
 
         def at(index):
@@ -538,16 +595,16 @@ class VirtualSurfaceBuilder:
             "mean_thickness_mm": float(depth[within].mean()),
             "coverage": float(self.coverage),
             "turned_vertices": int((lateral < 1).sum()),
-            "turned": self._turn_report(lateral),
+            "turned": self._turn_report(lateral, met),
             "landmark_vertices": {"inserted": int(sum(k != "vertex" for k in self.landmark_insertion.kinds)),
                                   "min_angle_deg": self.landmark_insertion.min_angle_deg},
             "overhang_vertices": int(inherited.sum()),
         }
 
-    def _turn_report(self, lateral: np.ndarray) -> dict:
+    def _turn_report(self, lateral: np.ndarray, met: np.ndarray | None = None) -> dict:
         """JSON-ready: how much of the surface the fold guard turned (count, fraction of the vertices,
         how many to pure -z, the largest angle turned in degrees, the landmarks released and the angle
-        of their normals from +z)."""
+        of their normals from +z, and which of those still have their depth along their normal, ``met``)."""
         turned = lateral < 1
         final = self._turned(lateral)
         cosine = np.einsum("ij,ij->i", final[turned], self.directions[turned])
@@ -558,6 +615,8 @@ class VirtualSurfaceBuilder:
         pure_z = turned & (np.hypot(final[:, 0], final[:, 1]) < 1e-12)
         return {"vertices": int(turned.sum()), "fraction": float(turned.mean()),
                 "to_pure_z": int(pure_z.sum()), "landmarks": at_landmarks, "landmark_tilt_deg": tilt,
+                "met_along_normal": [n for n in at_landmarks if met is not None and met[self.names.index(n)]],
+                "not_met": [n for n in at_landmarks if met is None or not met[self.names.index(n)]],
                 "max_angle_deg": float(np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0))).max()) if turned.any() else 0.0}
 
 

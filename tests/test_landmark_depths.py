@@ -56,6 +56,25 @@ def _first_hit(points, triangles, origins, directions):
     return scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(float)
 
 
+def _thickness(skin, bone, origins, directions):
+    """(p,) bone hit minus skin hit along each ray; where a ray through a mesh vertex slips between
+    the triangles, the mean over four rays 1e-3 mm to its sides that meet both faces (nan if none)."""
+    def along(start):
+        with np.errstate(invalid="ignore"):
+            t = _first_hit(*bone, start, -directions) - _first_hit(*skin, start, -directions)
+        return np.where(np.isfinite(t), t, np.nan)
+
+    thickness = along(origins)
+    a = np.cross(directions, [0.3, 0.5, 0.8])
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    b = np.cross(directions, a)
+    around = np.array([along(origins + 1e-3 * o) for o in (a, -a, b, -b)])
+    with np.errstate(invalid="ignore"), __import__("warnings").catch_warnings():
+        __import__("warnings").simplefilter("ignore", RuntimeWarning)
+        fallback = np.nanmean(around, axis=0)
+    return np.where(np.isfinite(thickness), thickness, fallback)
+
+
 @pytest.mark.parametrize("method, grid, offset", [
     ("smooth", 5.0, "z"), ("smooth", 2.0, "z"), ("smooth", 5.0, "normal"), ("smooth", 2.0, "normal"),
     ("paper", 2.0, "z"), ("paper", 2.0, "normal")])
@@ -76,26 +95,29 @@ def test_thickness_at_every_landmark_is_its_depth(face, landmarks, method, grid,
         builder = VirtualSurfaceBuilder(face, landmarks, method, "normal", tissue_settings().region_margin())
         directions = builder.directions[virtual.landmark_vertices]
         np.testing.assert_allclose(virtual.landmark_directions, directions, atol=1e-12)
-    turned = set(result.report["virtual"]["turned"]["landmarks"])
+    turn = result.report["virtual"]["turned"]
+    turned = set(turn["landmarks"])
     kept = np.array([name not in turned for name in landmarks.names])
     assert kept.sum() >= len(landmarks) * 2 // 3
     assert list(np.array(landmarks.names)[virtual.landmark_turned]) == sorted(turned, key=landmarks.names.index)
-    start = at + 1.0 * directions
-    with np.errstate(invalid="ignore"):
-        thickness = _first_hit(bone_points, bone_tri, start, -directions) - _first_hit(skin_points, skin_tri, start,
-                                                                                        -directions)
+    # Where the fold guard turned a landmark's direction, the bone was moved so that its depth is still along it.
+    assert sorted(turn.get("met_along_normal", [])) == sorted(turned) and not turn.get("not_met")
+    thickness = _thickness((skin_points, skin_tri), (bone_points, bone_tri), at + 1.0 * directions, directions)
     meshed = np.isfinite(thickness)
     check = result.report["virtual"]["landmark_error"]
     assert [n for n, ok in zip(landmarks.names, meshed) if not ok] == check["not_meshed"]
-    assert meshed.sum() >= len(landmarks) - 4  # the menton, pogonion and gonia sit at steep skin
+    # The menton and the gonia sit at steep skin; at 5 mm with a normal offset the glabella lies on the
+    # mesh's border, where the skin and bone faces end on either side of it.
+    assert meshed.sum() >= len(landmarks) - 4
     error = np.abs(thickness - landmarks.depths)
     exact = meshed & kept
-    assert error[exact].max() < EXACT_MM, dict(zip(np.array(landmarks.names)[exact], error[exact].round(4)))
-    assert check["max_error_mm"] == pytest.approx(error[meshed].max(), abs=1e-4)
+    assert error[meshed].max() < EXACT_MM, dict(zip(np.array(landmarks.names)[meshed], error[meshed].round(4)))
+    # Both sides' rays slip past a vertex differently and then look 1e-3 mm aside.
+    assert check["max_error_mm"] == pytest.approx(error[meshed].max(), abs=1e-3)
     assert check["turned_by_fold_guard"] == sorted(turned, key=landmarks.names.index)
     assert check["max_error_kept_mm"] < EXACT_MM and check["kept_meshed"] == int(exact.sum())
     reported = {item["name"]: item["error_mm"] for item in check["per_landmark"] if item["error_mm"] is not None}
-    np.testing.assert_allclose([reported[n] for n in np.array(landmarks.names)[meshed]], error[meshed], atol=1e-4)
+    np.testing.assert_allclose([reported[n] for n in np.array(landmarks.names)[meshed]], error[meshed], atol=1e-3)
 
 
 @pytest.mark.judge

@@ -8,6 +8,8 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+
+from mesher.landmark_meeting import MEET_RADII
 import pytest
 from scipy.interpolate import RBFInterpolator
 
@@ -149,7 +151,20 @@ def test_normal_offset_deeper_than_the_curvature_radius_is_fixed_not_folded():
     assert 0 < v.report["turned"]["vertices"] < skin.n_points and v.report["turned"]["max_angle_deg"] > 0
     bone_area = _xy_signed_area(v.surface.points[skin.triangles])
     assert (np.sign(bone_area) == np.sign(skin_area)).all()
-    np.testing.assert_allclose(np.linalg.norm(skin.points - v.surface.points, axis=1), 15.0, atol=1e-9)
+    # 15 mm along the (turned) direction everywhere, except where the bone was moved along z near a
+    # landmark the fold guard released, so that the landmark's depth is still along its normal.
+    released = v.report["turned"]["landmarks"]
+    assert v.report["turned"]["met_along_normal"] == released and not v.report["turned"]["not_met"]
+    distance = np.linalg.norm(skin.points - v.surface.points, axis=1)
+    moved = np.abs(distance - 15.0) > 1e-9
+    if released:
+        at = np.array([picks[["a", "b", "c", "d"].index(n)] for n in released])
+        near = np.linalg.norm(skin.points[:, None, :2] - at[None, :, :2], axis=2).min(axis=1)
+        assert near[moved].max(initial=0.0) < MEET_RADII[-1] * 15.0 + 15.0
+        targets = v.skin.points[v.landmark_vertices] - 15.0 * v.landmark_directions
+        np.testing.assert_allclose(v.landmark_bone_points(), targets, atol=1e-9)
+    else:
+        assert not moved.any()
 
 
 def test_too_few_collinear_or_sparse_landmarks():
