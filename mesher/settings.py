@@ -519,8 +519,8 @@ class ContactSettings(_Settings):
         The respirator is cut to what faces the skin within the press depth plus this (mm).
     max_overlap_mm : float
         Parts of the placed respirator deeper than this inside the skin (along z)
-        are left out (a sealing lip that folds when worn); what stays is lifted
-        to just touch the skin.
+        are folded onto it (a flange or sealing lip folds onto the face when
+        worn); the rest is lifted to just touch the skin.
     seal_thickness_mm : float
         Thickness of the rigid layer of wedges behind the seal surface.
     contact_type : {"surface", "node"}
@@ -541,7 +541,7 @@ class ContactSettings(_Settings):
     crop_mm: float = setting(2.0, flag="--crop", metavar="MM", parse="positive_float", unit="mm",
                              help="keep the respirator's skin side within the press depth plus this")
     max_overlap_mm: float = setting(1.0, flag="--max-overlap", metavar="MM", parse="positive_float", unit="mm",
-                                    help="leave out parts of the placed respirator deeper inside the skin; "
+                                    help="fold parts of the placed respirator deeper inside the skin onto it; "
                                          "lift the rest to just touching")
     seal_thickness_mm: float = setting(1.0, help="thickness of the rigid layer behind the seal (mm)")
     contact_type: str = setting("surface", flag="--contact-type", choices=("surface", "node"),

@@ -91,7 +91,7 @@ SETTINGS = {
             'poisson': {'flag': '--poisson', 'metavar': 'V', 'help': "tissue Poisson's ratio, below 0.5", 'parse': 'positive_float', 'choices': None, 'default': '0.45'},
             'penalty_mpa_per_mm': {'flag': '--penalty', 'metavar': 'MPA_PER_MM', 'help': "contact penalty stiffness; off = 50 x Young's modulus per mm", 'parse': 'positive_float', 'choices': None, 'default': 'off'},
             'crop_mm': {'flag': '--crop', 'metavar': 'MM', 'help': "keep the respirator's skin side within the press depth plus this", 'parse': 'positive_float', 'choices': None, 'default': '2 mm'},
-            'max_overlap_mm': {'flag': '--max-overlap', 'metavar': 'MM', 'help': 'leave out parts of the placed respirator deeper inside the skin; lift the rest to just touching', 'parse': 'positive_float', 'choices': None, 'default': '1 mm'},
+            'max_overlap_mm': {'flag': '--max-overlap', 'metavar': 'MM', 'help': 'fold parts of the placed respirator deeper inside the skin onto it; lift the rest to just touching', 'parse': 'positive_float', 'choices': None, 'default': '1 mm'},
             'contact_type': {'flag': '--contact-type', 'metavar': None, 'help': 'CalculiX contact: surface to surface (robust; its nodal pressures overestimate the force where the contact is narrow) or node to surface (pressures that add up to the force; fails on knife-edge seals)', 'parse': None, 'choices': ('surface', 'node'), 'default': 'surface'},
         },
         'shown': {},

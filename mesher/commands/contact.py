@@ -119,8 +119,8 @@ def run(args) -> int:
         print(f"pentamesh: warning: {note}", file=sys.stderr)
     seal = model.seal.report
     print(f"tissue {model.mesh.n_cells} wedges, seal {seal['seal_triangles']} triangles "
-          f"(lifted {seal['offset_mm']:.2f} mm to touch, {seal['inside_skin']} deeper than "
-          f"{seal['max_overlap_mm']:g} mm inside the skin left out)")
+          f"(lifted {seal['offset_mm']:.2f} mm to touch; {seal['folded_onto_skin']} deeper than "
+          f"{seal['max_overlap_mm']:g} mm inside the skin folded onto it)")
     if solution is None:
         print(f"wrote {out / 'contact.inp'}" + (" and contact.feb" if args.febio else "") + "; ccx not run (--no-run)")
         return 0
@@ -132,8 +132,8 @@ def run(args) -> int:
     elif r["force_balance_error"] > BALANCE_TOLERANCE:
         print(f"pentamesh: warning: the pressure integrated over the skin gives {-r['contact_force_from_pressure_n'][2]:.4g} N "
               f"along -z against the respirator's reaction {r['press_force_n']:.4g} N "
-              f"({r['force_balance_error']:.0%} off): the contact patch is narrower than the skin's elements, so the "
-              "nodal pressures are not the force; refine --grid or try --contact-type node", file=sys.stderr)
+              f"({r['force_balance_error']:.0%} off): the skin's nodal forces are not along its normals "
+              f"({r['tangential_force_fraction']:.0%} along the skin); refine --grid or --refine", file=sys.stderr)
     print(f"press {r['press_depth_mm']:.3g} mm, force {r['press_force_n']:.4g} N: peak {r['peak_pressure_kpa']:.4g} kPa, "
           f"mean {r['mean_pressure_kpa']:.4g} kPa, contact area {r['contact_area_mm2']:.1f} mm^2; "
           f"ccx {c['seconds']:.1f} s, {c['increments']} increments, {c['iterations']} iterations")

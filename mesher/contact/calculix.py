@@ -19,6 +19,10 @@ The deck (mm, N, MPa):
 * ``*STEP, NLGEOM`` with automatic increments; the reference node's reaction
   (``RF``) to the ``.dat`` file, displacements and contact stresses
   (``CSTR``: the contact pressure ``CPRESS``) to the ``.frd`` file.
+
+A second, tiny deck (:func:`force_deck_text`) gives the force each skin node
+takes at the converged displacements, from which the pressure map is made
+(:mod:`mesher.contact.pressure`).
 """
 
 from __future__ import annotations
@@ -119,8 +123,7 @@ def deck_text(tissue_text: str, rigid_nodes: np.ndarray, rigid_wedges: np.ndarra
     out.append("".join(", ".join(map(str, r)) + "\n" for r in rows.tolist()))
     out.append("*SURFACE, NAME=SEAL_SURF, TYPE=ELEMENT\nSEAL, S1\n")
     out.append("** ---- materials\n")
-    out.append(f"*MATERIAL, NAME=TISSUE\n*HYPERELASTIC, NEO HOOKE\n{material.c10_mpa:.9g}, {material.d1_per_mpa:.9g}\n")
-    out.append("*SOLID SECTION, ELSET=EALL, MATERIAL=TISSUE\n")
+    out.append(_tissue_material(material))
     # The seal's own stiffness does not matter: the rigid body ties its nodes.
     out.append("*MATERIAL, NAME=SEAL_MAT\n*ELASTIC\n1000, 0.3\n*SOLID SECTION, ELSET=SEAL, MATERIAL=SEAL_MAT\n")
     out.append(f"*RIGID BODY, ELSET=SEAL, REF NODE={ref}, ROT NODE={rot}\n")
@@ -138,6 +141,39 @@ def deck_text(tissue_text: str, rigid_nodes: np.ndarray, rigid_wedges: np.ndarra
         out.append(step + f"*BOUNDARY, OP=NEW\nbone, 1, 3\n{rot}, 1, 3\n{ref}, 1, 2\n"
                           f"*CLOAD\n{ref}, 3, {-force_n:.9g}\n" + outputs)
     return "".join(out), ids
+
+
+def _tissue_material(material) -> str:
+    """The tissue's ``*MATERIAL`` and ``*SOLID SECTION`` cards (neo-Hookean, every element)."""
+    return (f"*MATERIAL, NAME=TISSUE\n*HYPERELASTIC, NEO HOOKE\n{material.c10_mpa:.9g}, {material.d1_per_mpa:.9g}\n"
+            "*SOLID SECTION, ELSET=EALL, MATERIAL=TISSUE\n")
+
+
+def force_deck_text(tissue_text: str, material, displacement_mm: np.ndarray) -> str:
+    """A CalculiX input that gives the tissue's internal force at every skin node for given displacements.
+
+    Every node of the tissue is moved to its displacement (``*BOUNDARY`` on
+    all three degrees of freedom, one increment, NLGEOM), so nothing is
+    solved: the reaction each skin node needs (``RF`` of the ``skin`` node set,
+    to the ``.frd`` file as ``FORC``) is the tissue's internal force there, the
+    force the respirator exerts on it at the contact solution. A hyperelastic
+    material does not depend on the path, so one increment gives the same forces.
+
+    Parameters
+    ----------
+    tissue_text : str
+        The tissue mesh as written by :func:`mesher.export.abaqus.write_abaqus`.
+    material : NeoHookean
+    displacement_mm : (n, 3) float64
+        Displacement of each tissue node (1-based node ``i + 1``).
+    """
+    u = np.asarray(displacement_mm, dtype=np.float64).reshape(-1, 3)
+    ids = np.arange(1, len(u) + 1)
+    lines = "".join(f"{i}, {k}, {k}, {value:.12g}\n" for i, row in zip(ids.tolist(), u.tolist())
+                    for k, value in enumerate(row, start=1))
+    return (tissue_text.rstrip("\n") + "\n" + _tissue_material(material)
+            + "*STEP, NLGEOM, INC=10\n*STATIC\n1.0, 1.0\n*BOUNDARY\n" + lines
+            + "*NODE FILE, NSET=skin\nRF\n*END STEP\n")
 
 
 # --------------------------------------------------------------------------- running ccx
@@ -242,7 +278,7 @@ def parse_dat_node(text: str, what: str, node: int) -> np.ndarray:
 
 
 def parse_frd_block(text: str, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """The last nodal result block ``name`` (``DISP``, ``CONTACT``) of an ASCII ``.frd`` file.
+    """The last nodal result block ``name`` (``DISP``, ``CONTACT``, ``FORC``) of an ASCII ``.frd`` file.
 
     Returns
     -------

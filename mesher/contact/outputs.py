@@ -11,13 +11,16 @@ from ..atomic import atomic_output
 
 
 def write_pressure_vtu(path, points: np.ndarray, triangles: np.ndarray, pressure_kpa: np.ndarray,
-                       displacement_mm: np.ndarray) -> None:
-    """The skin surface (undeformed, mm) with point data ``pressure_kPa`` and ``displacement_mm`` (n, 3)."""
+                       displacement_mm: np.ndarray, extra: dict | None = None) -> None:
+    """The skin surface (undeformed, mm) with point data ``pressure_kPa`` and ``displacement_mm`` (n, 3),
+    and any ``extra`` point data (name -> (n,) or (n, 3) array)."""
     import meshio
 
+    data = {"pressure_kPa": np.asarray(pressure_kpa, dtype=np.float64),
+            "displacement_mm": np.asarray(displacement_mm, dtype=np.float64)}
+    data.update({name: np.asarray(value, dtype=np.float64) for name, value in (extra or {}).items()})
     mesh = meshio.Mesh(np.asarray(points, dtype=np.float64), [("triangle", np.asarray(triangles, dtype=np.int64))],
-                       point_data={"pressure_kPa": np.asarray(pressure_kpa, dtype=np.float64),
-                                   "displacement_mm": np.asarray(displacement_mm, dtype=np.float64)})
+                       point_data=data)
     with atomic_output(path) as tmp:
         meshio.write(tmp, mesh, file_format="vtu")
 

@@ -10,11 +10,17 @@ press. The seal surface is cut from the shell by rays along z:
   (``|n_z| >= MIN_FACING_NZ``); its winding is turned so that its normal points
   to the skin (-z);
 * its **gap** is its height above the skin along z. Parts of the shell deeper
-  than ``max_overlap_mm`` inside the skin (an inward sealing lip, which folds
-  when the mask is worn and a rigid body cannot) are left out and counted;
-* the rest is lifted along +z by the **touch offset**, so that it just touches
-  the skin (nothing of it inside), and cropped to the triangles whose gap is at
-  most the press depth plus ``crop_mm``: what the press can reach.
+  than ``max_overlap_mm`` inside the skin (a flange or an inward sealing lip,
+  which folds onto the face when the mask is worn, as a rigid body cannot) are
+  **folded onto the skin**: their vertices inside it are put on the skin along
+  z, so the seal starts touching the face along the whole band where the mask
+  was placed into it (the contact line of a worn mask), not only at the edges
+  of what is left;
+* the whole seal is lifted along +z by the **touch offset**, so that the
+  shallower parts just touch the skin (nothing of them inside), the folded
+  parts are put onto the skin after the lift, and the seal is cropped to the
+  triangles whose gap is at most the press depth plus ``crop_mm``: what the
+  press can reach.
 
 The rigid body is then a layer of wedges ``thickness_mm`` thick above the
 surface (:func:`rigid_layer`); its bottom faces are the contact surface.
@@ -53,9 +59,10 @@ class SealSurface:
         How far the placed respirator was lifted along +z to just touch the skin
         (0 when it did not reach the skin).
     report : dict
-        Triangle counts: ``shell``, ``facing``, ``inside_skin`` (left out: deeper
-        than ``max_overlap_mm``), ``out_of_reach`` (farther than the press and the
-        crop), ``seal``; ``gap_mm`` (min, max) after the lift; the settings used.
+        Triangle counts: ``shell``, ``facing``, ``folded_onto_skin`` (deeper
+        than ``max_overlap_mm`` inside the skin), ``out_of_reach`` (farther than
+        the press and the crop), ``seal``; ``folded_vertices`` (put onto the
+        skin); ``gap_mm`` (min, max) after the lift; the settings used.
     """
 
     points: np.ndarray
@@ -109,7 +116,8 @@ def seal_surface(shell_points, shell_triangles, skin_points, skin_triangles, rea
     crop_mm : float
         Triangles up to ``reach_mm + crop_mm`` above the skin (after the lift) are kept.
     max_overlap_mm : float
-        Parts of the shell deeper than this inside the skin (along z) are left out.
+        Parts of the shell deeper than this inside the skin (along z) are folded
+        onto it; shallower overlaps are removed by lifting the whole seal.
 
     Returns
     -------
@@ -141,19 +149,23 @@ def seal_surface(shell_points, shell_triangles, skin_points, skin_triangles, rea
         raise NoVolumeError("no part of the respirator faces the skin over the tissue mesh; expected its seal "
                             "(rim, cushion) above the face along z")
     depth = _depth_inside(p, t, facing, skin, skin_points, skin_triangles)
-    inside = facing & (depth > max_overlap_mm)
-    candidate = facing & ~inside
-    if not candidate.any():
-        raise NoVolumeError(f"all of the respirator that faces the skin lies more than {max_overlap_mm:g} mm inside it; "
-                            "expected its seal on or above the face")
-    offset = max(0.0, float(depth[candidate].max()))
+    folded = facing & (depth > max_overlap_mm)
+    shallow = facing & ~folded
+    offset = max(0.0, float(depth[shallow].max())) if shallow.any() else 0.0
     rows = np.where((nz > 0)[:, None], t[:, ::-1], t)
     lifted = p + [0.0, 0.0, offset]
+    skin_z = skin_height(skin, p[:, :2])
+    # The folded parts lie on the skin: their vertices inside it are put onto it along z.
+    on_folded = np.zeros(len(p), dtype=bool)
+    on_folded[t[folded].ravel()] = True
+    with np.errstate(invalid="ignore"):
+        onto = on_folded & np.isfinite(skin_z) & (lifted[:, 2] < skin_z)
+    lifted[onto, 2] = skin_z[onto]
     # Lowest vertex of each triangle above the skin after the lift: what the press must close.
-    vertex_gap = lifted[:, 2] - skin_height(skin, p[:, :2])
+    vertex_gap = lifted[:, 2] - skin_z
     with np.errstate(invalid="ignore"):
         low = np.nanmin(np.where(np.isfinite(vertex_gap[t]), vertex_gap[t], np.inf), axis=1)
-        reach = candidate & (np.minimum(low, gap + offset) <= reach_mm + crop_mm)
+        reach = facing & (np.minimum(low, np.where(folded, np.inf, gap + offset)) <= reach_mm + crop_mm)
     keep_rows = rows[reach]
     if len(keep_rows) == 0:
         raise NoVolumeError(f"no part of the respirator within {reach_mm + crop_mm:g} mm of the skin after lifting "
@@ -161,11 +173,12 @@ def seal_surface(shell_points, shell_triangles, skin_points, skin_triangles, rea
     kept = np.unique(keep_rows)
     index = np.full(len(p), -1, dtype=np.int64)
     index[kept] = np.arange(len(kept))
-    final_gap = np.minimum(low, gap + offset)[reach]
+    final_gap = low[reach]
     report = {
-        "shell_triangles": int(len(t)), "facing_triangles": int(facing.sum()), "inside_skin": int(inside.sum()),
-        "out_of_reach": int((candidate & ~reach).sum()), "seal_triangles": int(len(keep_rows)), "offset_mm": float(offset),
-        "gap_mm": [float(final_gap.min()), float(final_gap.max())], "crop_mm": float(crop_mm),
+        "shell_triangles": int(len(t)), "facing_triangles": int(facing.sum()), "folded_onto_skin": int(folded.sum()),
+        "folded_vertices": int(onto.sum()), "out_of_reach": int((facing & ~reach).sum()),
+        "seal_triangles": int(len(keep_rows)), "offset_mm": float(offset),
+        "gap_mm": [float(np.nanmin(final_gap)), float(np.nanmax(final_gap))], "crop_mm": float(crop_mm),
         "max_overlap_mm": float(max_overlap_mm),
     }
     return SealSurface(lifted[kept], index[keep_rows], float(offset), report)

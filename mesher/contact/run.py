@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InternalError
-from .calculix import DeckIds, deck_text, parse_dat_node, parse_frd_block, run_ccx
-from .pressure import pressure_totals
+from .calculix import DeckIds, deck_text, force_deck_text, parse_dat_node, parse_frd_block, run_ccx
+from .pressure import pressure_from_forces
 from .rigid import SealSurface, rigid_layer, seal_surface
 
 #: How far a force-driven press is expected to go at most, for the crop (mm).
@@ -24,6 +24,9 @@ FORCE_REACH_MM = 5.0
 
 #: The deck's and ccx's job name.
 JOB = "contact"
+
+#: The job that gives the skin's nodal forces at the contact solution.
+FORCE_JOB = "skin_forces"
 
 
 @dataclass(frozen=True)
@@ -34,6 +37,9 @@ class ContactModel:
     ----------
     tissue : TissueResult
         The tissue mesh and its report.
+    tissue_deck : str
+        The tissue part of the deck (mesh, sets and surfaces), as
+        :func:`mesher.export.abaqus.write_abaqus` writes it.
     seal : SealSurface
     rigid_nodes : (r, 3) float64
     rigid_wedges : (w, 6) int64
@@ -47,6 +53,7 @@ class ContactModel:
     """
 
     tissue: object
+    tissue_deck: str
     seal: SealSurface
     rigid_nodes: np.ndarray
     rigid_wedges: np.ndarray
@@ -75,7 +82,13 @@ class ContactSolution:
     skin_nodes : (s,) int64
         Tissue nodes (0-based) of the skin.
     pressure_mpa : (s,) float64
-        Contact pressure at each skin node.
+        Contact pressure at each skin node: its normal force per area
+        (:func:`mesher.contact.pressure.pressure_from_forces`).
+    ccx_cpress_mpa : (s,) float64
+        ccx's own nodal ``CPRESS`` (the penalty law at the node's penetration;
+        it does not integrate to the force with face-to-face contact).
+    force_n : (s, 3) float64
+        The force the respirator exerts on each skin node (N).
     displacement_mm : (s, 3) float64
     reaction_n : (3,) float64
         Force the support exerts on the respirator at the end (N).
@@ -83,6 +96,8 @@ class ContactSolution:
         How far the respirator moved along -z.
     totals : PressureTotals
         Integrated over the deformed skin.
+    force_run : CcxRun
+        The run that gave the nodal forces.
     force_curve : (k, 2) float64
         Press depth (mm) and reaction along +z (N) at each converged increment of the last step.
     """
@@ -90,11 +105,14 @@ class ContactSolution:
     run: object
     skin_nodes: np.ndarray
     pressure_mpa: np.ndarray
+    ccx_cpress_mpa: np.ndarray
+    force_n: np.ndarray
     displacement_mm: np.ndarray
     reaction_n: np.ndarray
     press_done_mm: float
     totals: object
     force_curve: np.ndarray
+    force_run: object = None
 
 
 def build_contact_model(face, landmarks, respirator, tissue_settings, settings) -> ContactModel:
@@ -142,7 +160,7 @@ def build_contact_model(face, landmarks, respirator, tissue_settings, settings) 
                           settings.penalty(), press_mm=settings.press_mm, force_n=settings.force_n,
                           contact_type=settings.contact_type)
     seconds["seal_and_deck"] = time.perf_counter() - start
-    return ContactModel(tissue, seal, nodes, wedges, settings, deck, ids, ref_point, seconds)
+    return ContactModel(tissue, tissue_text, seal, nodes, wedges, settings, deck, ids, ref_point, seconds)
 
 
 def solve_contact(model: ContactModel, workdir) -> ContactSolution:
@@ -174,21 +192,47 @@ def solve_contact(model: ContactModel, workdir) -> ContactSolution:
     ids, values = parse_frd_block(frd, "DISP")
     tissue = (ids >= 1) & (ids <= mesh.n_points)
     disp[ids[tissue] - 1] = values[tissue, :3]
-    pressure = np.zeros(mesh.n_points)
+    cpress = np.zeros(mesh.n_points)
     ids, values = parse_frd_block(frd, "CONTACT")
     if len(ids):
         on_tissue = (ids >= 1) & (ids <= mesh.n_points)
-        pressure[ids[on_tissue] - 1] = values[on_tissue, 3]
-    forces = parse_dat_node(dat, "forces (fx,fy,fz)", model.ids.ref_node)
+        cpress[ids[on_tissue] - 1] = values[on_tissue, 3]
+    forces, force_run = _skin_forces(model, disp, workdir)
+    reaction = parse_dat_node(dat, "forces (fx,fy,fz)", model.ids.ref_node)
     u_ref = parse_dat_node(dat, "displacements (vx,vy,vz)", model.ids.ref_node)
-    if len(forces) == 0 or len(u_ref) == 0:
+    if len(reaction) == 0 or len(u_ref) == 0:
         raise InternalError(f"ccx wrote no reaction or displacement for the respirator's reference node "
                             f"{model.ids.ref_node} in {workdir / (JOB + '.dat')}")
-    n = min(len(forces), len(u_ref))
-    curve = np.column_stack([-u_ref[:n, 3], forces[:n, 3] * -1.0])
-    totals = pressure_totals(mesh.points + disp, skin_tris, pressure)
-    return ContactSolution(run, skin_nodes, pressure[skin_nodes], disp[skin_nodes], forces[-1, 1:],
-                           float(-u_ref[-1, 3]), totals, curve)
+    n = min(len(reaction), len(u_ref))
+    curve = np.column_stack([-u_ref[:n, 3], reaction[:n, 3] * -1.0])
+    pressure, totals = pressure_from_forces(mesh.points + disp, skin_tris, forces)
+    return ContactSolution(run, skin_nodes, pressure[skin_nodes], cpress[skin_nodes], forces[skin_nodes],
+                           disp[skin_nodes], reaction[-1, 1:], float(-u_ref[-1, 3]), totals, curve, force_run)
+
+
+def _skin_forces(model: ContactModel, displacement: np.ndarray, workdir: Path):
+    """(n, 3) float64: the force the respirator exerts on each tissue node (N; 0 off the skin), and the run.
+
+    The tissue's internal force at the converged displacements
+    (:func:`mesher.contact.calculix.force_deck_text`), run by ccx in ``workdir``.
+
+    Raises
+    ------
+    InternalError
+        ccx failed or wrote no forces.
+    """
+    deck = workdir / f"{FORCE_JOB}.inp"
+    deck.write_text(force_deck_text(model.tissue_deck, model.settings.material(), displacement))
+    run = run_ccx(deck)
+    frd = deck.with_suffix(".frd")
+    ids, values = parse_frd_block(frd.read_text(errors="replace"), "FORC") if (run.ok and frd.exists()) else ([], None)
+    if not len(ids):
+        tail = " | ".join(line.strip() for line in run.log.strip().splitlines()[-4:])
+        raise InternalError(f"ccx gave no nodal forces for the skin at the contact solution (see {deck}): {tail}")
+    forces = np.zeros((model.mesh.n_points, 3))
+    on_tissue = (ids >= 1) & (ids <= model.mesh.n_points)
+    forces[ids[on_tissue] - 1] = values[on_tissue, :3]
+    return forces, run
 
 
 def summary(model: ContactModel, solution: ContactSolution | None) -> dict:
@@ -222,11 +266,15 @@ def summary(model: ContactModel, solution: ContactSolution | None) -> dict:
         "contact_force_from_pressure_n": t.force_n.tolist(),
         "force_balance_error": force_balance_error(solution),
         "pressure_integral_n": t.pressure_integral_n,
+        "pressure_from": "nodal forces of the tissue at the contact solution, per node area",
+        "tangential_force_fraction": t.tangential_fraction,
+        "ccx_cpress_peak_kpa": float(solution.ccx_cpress_mpa.max(initial=0.0) * 1e3),
     }
     out["ccx"] = {"seconds": round(run.seconds, 3), "converged": run.converged,
                   "increments": len(run.increments), "iterations": int(sum(i["iterations"] for i in run.increments)),
                   "cutbacks": int(sum(i["attempts"] - 1 for i in run.increments)),
-                  "steps": sorted({i["step"] for i in run.increments})}
+                  "steps": sorted({i["step"] for i in run.increments}),
+                  "force_run_seconds": round(solution.force_run.seconds, 3) if solution.force_run else None}
     return out
 
 

@@ -86,7 +86,8 @@ def run_contact(face, landmarks, respirator, tissue_settings, settings, folder, 
         triangles = np.searchsorted(nodes, model.skin_triangles())  # renumbered into the skin nodes (sorted)
         points = model.mesh.points[nodes]
         pressure = solution.pressure_mpa * 1e3
-        write_pressure_vtu(folder / "pressure.vtu", points, triangles, pressure, solution.displacement_mm)
+        write_pressure_vtu(folder / "pressure.vtu", points, triangles, pressure, solution.displacement_mm,
+                           {"force_N": solution.force_n, "ccx_cpress_kPa": solution.ccx_cpress_mpa * 1e3})
         r = report["result"]
         title = (f"contact pressure, press {r['press_depth_mm']:.2f} mm, {r['press_force_n']:.3g} N: "
                  f"peak {r['peak_pressure_kpa']:.3g} kPa, area {r['contact_area_mm2']:.0f} mm²")
