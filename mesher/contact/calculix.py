@@ -47,13 +47,12 @@ FORCE_PRESET_MM = 0.05
 #: Increment control of the step: initial and smallest fraction of the step, largest fraction.
 INITIAL_INCREMENT, MIN_INCREMENT, MAX_INCREMENT = 0.05, 1e-6, 0.1
 
-#: The contact formulations offered, as ccx names them. Measured here (ccx 2.20):
-#: surface to surface converges on the NIOSH face with the placed mask (its seal
-#: meets the skin along cut edges), but the nodal CPRESS it writes to the .frd
-#: integrates to 2.9 to 3.8 times the reaction even on a slab under a spherical
-#: cap, where the patch is many elements wide (3 mm grid), and to 14 to 280 times
-#: on the NIOSH case; node to surface integrates to the reaction within 0.1 to
-#: 2.8 % on the slab and diverges in the first increment on the NIOSH case.
+#: The contact formulations offered, as ccx names them. Measured here (ccx 2.20)
+#: on the NIOSH face with the placed mask (grid 6, 2 layers): surface to
+#: surface converges at 2 and 3 mm presses; node to surface does not (too many
+#: cutbacks in the first increment). Both converge on a slab under a spherical
+#: cap. The pressure map comes from the skin's nodal forces either way
+#: (:mod:`mesher.contact.pressure`).
 CONTACT_TYPES = {"surface": "SURFACE TO SURFACE", "node": "NODE TO SURFACE"}
 
 #: Most increments ccx may take in a step.
