@@ -48,7 +48,7 @@ class StateFileHook:
                  "undo": p.undo, "redo": p.redo, "landmarks": p.landmarks, "delete": p.delete, "cut": p.cut,
                  "path": p.path, "export": p.export, "fix_units": p.fix_units, "paint_region": p.paint_region,
                  "erase_region": p.erase_region, "brush_radius": p.brush_radius, "reset_region": p.reset_region,
-                 "worst": p.worst}
+                 "worst": p.worst, "press": p.press_button}
         named.update({f"dialog:{label}": button for label, button in self.dialog_buttons.items()})
         return {k: [w.frame.x, w.frame.y, w.frame.width, w.frame.height] for k, w in named.items()}
 
