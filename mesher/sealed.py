@@ -491,22 +491,86 @@ def air_graph(topology, air: np.ndarray, cap_cells: np.ndarray, blocked_quads: n
         probes = np.column_stack([straddlers, first_point + np.arange(len(straddlers) * (n_probes - 1)).reshape(
             len(straddlers), n_probes - 1)])
         n_nodes = first_point + len(straddlers) * (n_probes - 1)
-        starts, ends, a_new, b_new = [], [], [], []
-        owner_row = np.searchsorted(straddlers, cells)
-        for k in range(n_probes):
-            rows = np.flatnonzero(~in_material[owner_row, k])
-            starts.append(probe_at[owner_row[rows], k]), ends.append(centres[rows])
-            a_new.append(probes[owner_row[rows], k]), b_new.append(nodes[rows])
-        # Pairs of faces of one cell: rows i < j with the same cell (at most five faces a cell).
-        for gap in range(1, 5):
-            i = np.arange(len(cells) - gap)
-            i = i[cells[i] == cells[i + gap]]
-            starts.append(centres[i]), ends.append(centres[i + gap])
-            a_new.append(nodes[i]), b_new.append(nodes[i + gap])
-        free = shell.clear(np.concatenate(starts), np.concatenate(ends))
-        a_parts.append(np.concatenate(a_new)[free])
-        b_parts.append(np.concatenate(b_new)[free])
+        segments = _cell_segments(cells, nodes, centres, np.searchsorted(straddlers, cells), probe_at, probes,
+                                  in_material)
+        a_new, b_new = _joining_segments(n_nodes, *segments, shell)
+        a_parts.append(a_new)
+        b_parts.append(b_new)
     return n_nodes, np.concatenate(a_parts), np.concatenate(b_parts), split, probes, in_material
+
+
+#: The rounds of :func:`_joining_segments`: probe 0 (the centroid) to each face of its cell, every other
+#: probe to the first face of its cell, then the rest (probes to the other faces, pairs of faces).
+CENTROID_ROUND, FIRST_FACE_ROUND, LAST_ROUND = 0, 1, 2
+
+
+def _cell_segments(cells: np.ndarray, nodes: np.ndarray, centres: np.ndarray, owner_row: np.ndarray,
+                   probe_at: np.ndarray, probes: np.ndarray, in_material: np.ndarray) -> tuple:
+    """The segments inside the straddling cells that may join two graph nodes (see :func:`air_graph`).
+
+    Parameters
+    ----------
+    cells, nodes : (f,) int64
+        The straddling cell of each of its open faces, sorted, and the face's node.
+    centres : (f, 3) float64
+        The faces' centroids (mm).
+    owner_row : (f,) int64
+        Row of the face's cell in ``probe_at``.
+    probe_at : (s, m, 3) float64
+        The probes of each straddling cell (mm).
+    probes, in_material : (s, m) int64, bool
+        Their nodes, and those in the shell's material (no segment starts there).
+
+    Returns
+    -------
+    a, b : (g,) int64
+        The nodes each segment would join.
+    start, end : (g, 3) float64
+    rounds : (g,) int64
+        :data:`CENTROID_ROUND`, :data:`FIRST_FACE_ROUND` or :data:`LAST_ROUND`.
+    """
+    first_face = np.ones(len(cells), dtype=bool)
+    first_face[1:] = cells[1:] != cells[:-1]
+    a, b, start, end, rounds = [], [], [], [], []
+    for k in range(probe_at.shape[1]):
+        rows = np.flatnonzero(~in_material[owner_row, k])
+        a.append(probes[owner_row[rows], k]), b.append(nodes[rows])
+        start.append(probe_at[owner_row[rows], k]), end.append(centres[rows])
+        rounds.append(np.full(len(rows), CENTROID_ROUND) if k == 0
+                      else np.where(first_face[rows], FIRST_FACE_ROUND, LAST_ROUND))
+    # Pairs of faces of one cell: rows i < j with the same cell (at most five faces a cell).
+    for gap in range(1, 5):
+        i = np.arange(len(cells) - gap)
+        i = i[cells[i] == cells[i + gap]]
+        a.append(nodes[i]), b.append(nodes[i + gap])
+        start.append(centres[i]), end.append(centres[i + gap])
+        rounds.append(np.full(len(i), LAST_ROUND))
+    return tuple(np.concatenate(parts) for parts in (a, b, start, end, rounds))
+
+
+def _joining_segments(n_nodes: int, a: np.ndarray, b: np.ndarray, start: np.ndarray, end: np.ndarray,
+                      rounds: np.ndarray, shell) -> tuple[np.ndarray, np.ndarray]:
+    """The free segments (:meth:`EdgeSamples.clear`) of :func:`_cell_segments`, as graph edges.
+
+    A segment whose two nodes the free segments of the rounds before it
+    already join adds nothing to the components: it is not cast. The
+    components of :func:`sealed_air` are those of all free segments.
+
+    Returns
+    -------
+    a, b : (j,) int64
+        The nodes the free segments cast join.
+    """
+    joined_a, joined_b = [], []
+    for step in (CENTROID_ROUND, FIRST_FACE_ROUND, LAST_ROUND):
+        rows = np.flatnonzero(rounds == step)
+        if step != CENTROID_ROUND and joined_a:
+            labels = connected_components(n_nodes, np.concatenate(joined_a), np.concatenate(joined_b))
+            rows = rows[labels[a[rows]] != labels[b[rows]]]
+        free = rows[shell.clear(start[rows], end[rows])]
+        joined_a.append(a[free])
+        joined_b.append(b[free])
+    return np.concatenate(joined_a), np.concatenate(joined_b)
 
 
 def _face_centres(topology, points: np.ndarray, faces: np.ndarray) -> np.ndarray:
