@@ -48,8 +48,9 @@ import numpy as np
 from .components import connected_components
 from .edges import edge_incidence, split_keys
 from .footprint import Footprint, triangle_components
+from .open3d_core import open3d_core
 from .project import Lattice, cast_z_rays_each, close_shell_seams
-from .ray_scene import ray_scene
+from .threads import pool_size
 
 
 def opening_triangles(triangles: np.ndarray, top_medium: np.ndarray, border_nodes: np.ndarray,
@@ -143,11 +144,8 @@ class EdgeSamples:
         The ray finds the shell within ``gap_mm`` of the skin, or inside the head.
     closed : bool
         The shell has material sides (a closed shell): inside is an odd number of crossings above.
-    scene : LocalScene or RemoteScene, optional
-        Open3D's ray casting of the shell (local frame, mm) for :meth:`clear`
-        and :meth:`inside` (:func:`mesher.ray_scene.ray_scene`: in a child
-        process started with the samples, so that Open3D's import overlaps
-        the work before the first cast). :meth:`close` stops it.
+    shell_surface : ((n, 3) float64, (m, 3) int64), optional
+        The shell's points (local frame, mm) and triangles, for :meth:`clear`.
     n_nodes : int
         Nodes of the footprint (the ``p`` of the keys).
     """
@@ -158,7 +156,7 @@ class EdgeSamples:
     shell: object
     touches: np.ndarray
     closed: bool
-    scene: object = None
+    shell_surface: tuple | None = None
     n_nodes: int = 0
 
     @functools.cached_property
@@ -220,10 +218,14 @@ class EdgeSamples:
                 out[rows] |= (low != high) | (counts != seen).any(axis=1)
         return out
 
-    def close(self) -> None:
-        """Stop the scene's child process, if any (casts after this run in-process)."""
-        if self.scene is not None:
-            self.scene.close()
+    @functools.cached_property
+    def _scene(self):
+        o3d = open3d_core()
+        points, triangles = self.shell_surface
+        scene = o3d.t.geometry.RaycastingScene()
+        scene.add_triangles(o3d.core.Tensor(np.asarray(points, dtype=np.float32)),
+                            o3d.core.Tensor(np.asarray(triangles, dtype=np.uint32)))
+        return scene
 
     def clear(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
         """(k,) bool: the segments from ``start`` to ``end`` (mm, local frame) do not cross the shell.
@@ -233,13 +235,12 @@ class EdgeSamples:
         """
         if len(start) == 0:
             return np.zeros(0, dtype=bool)
-        from .threads import pool_size
-
+        o3d = open3d_core()
         direction = end - start
         length = np.linalg.norm(direction, axis=1)
         unit = direction / np.maximum(length, 1e-300)[:, None]
         rays = np.hstack([start + SEGMENT_INSET_MM * unit, unit]).astype(np.float32)
-        hit = self.scene.cast_rays(rays, pool_size(2))
+        hit = self._scene.cast_rays(o3d.core.Tensor(rays), nthreads=pool_size(2))["t_hit"].numpy()
         return ~(hit < length - 2 * SEGMENT_INSET_MM)
 
     def inside(self, points: np.ndarray) -> np.ndarray:
@@ -251,10 +252,9 @@ class EdgeSamples:
         """
         if not self.closed or len(points) == 0:
             return np.zeros(len(points), dtype=bool)
-        from .threads import pool_size
-
+        o3d = open3d_core()
         rays = np.hstack([points, np.broadcast_to(PARITY_TILT, points.shape)]).astype(np.float32)
-        count = self.scene.count_intersections(rays, pool_size(2))
+        count = self._scene.count_intersections(o3d.core.Tensor(rays), nthreads=pool_size(2)).numpy()
         return count % 2 == 1
 
     def crossed(self, keys: np.ndarray, z_low: np.ndarray, z_high: np.ndarray) -> np.ndarray:
@@ -308,7 +308,6 @@ def sample_edges(footprint: Footprint, near: np.ndarray, head, shell, outward: i
     subdivisions : int
         Rays at ``1 / subdivisions`` steps along each edge, ends excluded.
     """
-    scene = ray_scene(*shell)  # first: a child process imports Open3D meanwhile
     n = footprint.n_nodes
     keys, _, _ = edge_incidence(footprint.triangles, n)
     keys = keys[near[split_keys(keys, n)].any(axis=1)]
@@ -347,7 +346,7 @@ def sample_edges(footprint: Footprint, near: np.ndarray, head, shell, outward: i
         inside_head = (_CrossingsAbove(head_hits)(shell_hits.query, shell_hits.z) % 2 == 1) & (shell_hits.z < z_skin)
         touches[shell_hits.query[inside_head]] = True
     return EdgeSamples(keys, fractions, sample_query.reshape(len(keys), -1), shell_hits, touches, bool(outward),
-                       scene=scene, n_nodes=n)
+                       shell_surface=shell, n_nodes=n)
 
 
 def sealed_air(topology, air: np.ndarray, outside_seeds: np.ndarray, cap_cells: np.ndarray,

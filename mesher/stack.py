@@ -257,18 +257,15 @@ def mesh_cfd(head: Surface, respirator: Surface, settings: CfdSettings | None = 
                                 f"below the lip stands in for the head over {area:.0f} mm^2 (face set 'floor'; "
                                 "the air there is outside)")
     stage("seal", 0.4)
-    try:
-        assembled = assemble(
-            frame, footprint, tri_ok & ~steep, settings,
-            lambda act, previous, with_cells: _build(footprint, act, anchors.z_head, walls, anchors.z_ext, anchors.rule,
-                                                     settings, openings, seals, previous, with_cells, floored,
-                                                     stage.checkpoint),
-            limits, settings.zone_names,
-            lambda: (f"no columns to mesh: {head.source or head.name} is not under Segment K {bounds.tolist()} "
-                     f"(or is steeper than slope {settings.max_slope} or folded everywhere)"),
-            enabled=settings.repair, checkpoint=stage.checkpoint)
-    finally:
-        seals.close()
+    assembled = assemble(
+        frame, footprint, tri_ok & ~steep, settings,
+        lambda act, previous, with_cells: _build(footprint, act, anchors.z_head, walls, anchors.z_ext, anchors.rule,
+                                                 settings, openings, seals, previous, with_cells, floored,
+                                                 stage.checkpoint),
+        limits, settings.zone_names,
+        lambda: (f"no columns to mesh: {head.source or head.name} is not under Segment K {bounds.tolist()} "
+                 f"(or is steeper than slope {settings.max_slope} or folded everywhere)"),
+        enabled=settings.repair, checkpoint=stage.checkpoint)
     stage("build", 0.9)
     stage("assemble", 1.0)
     built = assembled.built
