@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 
-def connected_components(n_nodes: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def connected_components(n_nodes: int, a: np.ndarray, b: np.ndarray, numbered: bool = True) -> np.ndarray:
     """(n,) int64: the component of each node, numbered by each component's smallest node.
 
     Parameters
@@ -22,6 +22,10 @@ def connected_components(n_nodes: int, a: np.ndarray, b: np.ndarray) -> np.ndarr
     n_nodes : int
     a, b : (e,) int
         The two ends of each edge (any order; self loops and repeats allowed).
+    numbered : bool
+        False: each node gets its component's smallest node instead (no
+        renumbering, which sorts the nodes; enough to tell whether two
+        nodes are joined).
 
     Returns
     -------
@@ -44,5 +48,7 @@ def connected_components(n_nodes: int, a: np.ndarray, b: np.ndarray) -> np.ndarr
                 if np.array_equal(jumped, label):
                     break
                 label = jumped
-    _, numbered = np.unique(label, return_inverse=True)
-    return numbered.astype(np.int64)
+    if not numbered:
+        return label
+    _, numbers = np.unique(label, return_inverse=True)
+    return numbers.astype(np.int64)

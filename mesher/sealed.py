@@ -190,33 +190,53 @@ class EdgeSamples:
         if len(self.keys) == 0 or a == 0:
             return out
         p = self.n_nodes
-        first, last = FACE_SPAN
-        reference = np.full((a, 3, n), -1, dtype=np.int64)
-        below_all = np.full(1, self._shell_above.low - 1.0)
+        # The sampled edge (row of self.keys) of each triangle's edge j, -1 where not sampled.
+        edge = np.full((a, 3), -1, dtype=np.int64)
         for j in range(3):
             u, v = corner_nodes[:, j], corner_nodes[:, (j + 1) % 3]
             keys = np.minimum(u, v) * p + np.maximum(u, v)
             at = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
-            rows = np.flatnonzero(self.keys[at] == keys)
-            if len(rows) == 0:
-                continue
-            swap = (u > v)[rows]
-            small = np.where(swap[:, None], corner_levels[rows, (j + 1) % 3], corner_levels[rows, j])
-            large = np.where(swap[:, None], corner_levels[rows, j], corner_levels[rows, (j + 1) % 3])
-            for k, t in enumerate(self.fractions):
-                level = (1 - t) * small + t * large
-                bottom, top = level[:, :-1], level[:, 1:]
-                query = self.query[at[rows], k]
-                total = self._shell_above(query, np.broadcast_to(below_all, query.shape))[:, None]
-                query = np.broadcast_to(query[:, None], bottom.shape).ravel()
-                low = self._shell_above(query, (bottom + first * (top - bottom)).ravel()).reshape(bottom.shape)
-                high = self._shell_above(query, (bottom + last * (top - bottom)).ravel()).reshape(bottom.shape)
-                counts = np.stack([low, high, total - low], axis=1)  # above the bottom, above the top, below the bottom
+            edge[:, j] = np.where(self.keys[at] == keys, at, -1)
+        # An edge of two triangles has the same rays and levels in both: its counts are found once.
+        tri, j = np.nonzero(edge >= 0)
+        edges, first = np.unique(edge[tri, j], return_index=True)
+        tri, j = tri[first], j[first]
+        ends = np.stack([corner_levels[tri, j], corner_levels[tri, (j + 1) % 3]], axis=1)  # (e, 2, n + 1)
+        swap = corner_nodes[tri, j] > corner_nodes[tri, (j + 1) % 3]
+        small, large = np.where(swap[:, None], ends[:, 1], ends[:, 0]), np.where(swap[:, None], ends[:, 0], ends[:, 1])
+        per_ray = [self._counts_in_cells(self.query[edges, k], (1 - t) * small + t * large)
+                   for k, t in enumerate(self.fractions)]
+        reference = np.full((a, 3, n), -1, dtype=np.int64)
+        for j in range(3):
+            rows = np.flatnonzero(edge[:, j] >= 0)
+            at = np.searchsorted(edges, edge[rows, j])
+            for counts, crossing in per_ray:
+                counts, crossing = counts[at], crossing[at]
                 seen = reference[rows]
                 seen = np.where(seen < 0, counts, seen)
                 reference[rows] = seen
-                out[rows] |= (low != high) | (counts != seen).any(axis=1)
+                out[rows] |= crossing | (counts != seen).any(axis=1)
         return out
+
+    def _counts_in_cells(self, query: np.ndarray, level: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The shell's crossings of rays ``query`` (e,) about cells between ``level`` (e, n + 1) (mm).
+
+        Returns
+        -------
+        counts : (e, 3, n) int64
+            Crossings above each cell's bottom, above its top and below its
+            bottom (the bottom and top of :data:`FACE_SPAN`).
+        crossing : (e, n) bool
+            A crossing lies between them.
+        """
+        first, last = FACE_SPAN
+        bottom, top = level[:, :-1], level[:, 1:]
+        below_all = np.full(len(query), self._shell_above.low - 1.0)
+        total = self._shell_above(query, below_all)[:, None]
+        rays = np.broadcast_to(query[:, None], bottom.shape).ravel()
+        low = self._shell_above(rays, (bottom + first * (top - bottom)).ravel()).reshape(bottom.shape)
+        high = self._shell_above(rays, (bottom + last * (top - bottom)).ravel()).reshape(bottom.shape)
+        return np.stack([low, high, total - low], axis=1), low != high
 
     @functools.cached_property
     def _scene(self):
@@ -560,7 +580,7 @@ def _joining_segments(n_nodes: int, a: np.ndarray, b: np.ndarray, start: np.ndar
     for step in (CENTROID_ROUND, FIRST_FACE_ROUND, LAST_ROUND):
         rows = np.flatnonzero(rounds == step)
         if step != CENTROID_ROUND and joined_a:
-            labels = connected_components(n_nodes, np.concatenate(joined_a), np.concatenate(joined_b))
+            labels = connected_components(n_nodes, np.concatenate(joined_a), np.concatenate(joined_b), numbered=False)
             rows = rows[labels[a[rows]] != labels[b[rows]]]
         free = rows[shell.clear(start[rows], end[rows])]
         joined_a.append(a[free])
