@@ -339,7 +339,9 @@ def sample_edges(footprint: Footprint, near: np.ndarray, head, shell, outward: i
     sample_ij = (subdivisions * ij_a[:, None, :] + steps[None, :, None] * (ij_b - ij_a)[:, None, :]).reshape(-1, 2)
     fine = Lattice(lattice.origin, lattice.spacing_mm / subdivisions,
                    (subdivisions * (lattice.shape[0] - 1) + 1, subdivisions * (lattice.shape[1] - 1) + 1))
-    unique_ij, sample_query = np.unique(sample_ij, axis=0, return_inverse=True)
+    # Rows (i, j) as keys i * ny + j: the same order as unique rows, without a sort of rows.
+    unique_keys, sample_query = np.unique(sample_ij[:, 0] * fine.shape[1] + sample_ij[:, 1], return_inverse=True)
+    unique_ij = np.column_stack(np.divmod(unique_keys, fine.shape[1]))
     grid = np.full(fine.shape, -1, dtype=np.int64)
     grid[unique_ij[:, 0], unique_ij[:, 1]] = np.arange(len(unique_ij))
     head_hits, shell_hits = cast_z_rays_each([head, shell], fine, grid)

@@ -282,7 +282,7 @@ def region_cells(mesh: VolumeMesh, keep: np.ndarray, surface_names: tuple, zone_
     cells = np.flatnonzero(keep)
     new_cell = np.full(mesh.n_cells, -1, dtype=np.int64)
     new_cell[cells] = np.arange(len(cells))
-    nodes, wedges = np.unique(mesh.wedges[cells], return_inverse=True)
+    nodes, wedges = _used_nodes(mesh.wedges[cells], mesh.n_points)
     face_sets, kinds = {}, {}
     for name in _ordered(set(name_of.tolist()), surface_names):
         pick = rows[name_of == name]
@@ -293,6 +293,22 @@ def region_cells(mesh: VolumeMesh, keep: np.ndarray, surface_names: tuple, zone_
         points=mesh.points[nodes], wedges=wedges.reshape(-1, 6), cell_zone=np.zeros(len(cells), dtype=np.int32),
         cell_layer=mesh.cell_layer[cells], cell_column=mesh.cell_column[cells], zone_names=(zone_name,),
         face_sets=face_sets, face_set_kinds=kinds, known_volumes=mesh.cell_volumes()[cells])
+
+
+def _used_nodes(wedges: np.ndarray, n_points: int) -> tuple[np.ndarray, np.ndarray]:
+    """``np.unique(wedges, return_inverse=True)`` for node indices, by a mask instead of a sort.
+
+    Returns
+    -------
+    nodes : (m,) int64
+        The nodes ``wedges`` (k, 6) uses, sorted.
+    wedges : (k, 6) int64
+        ``wedges`` numbered in ``nodes``.
+    """
+    used = np.zeros(n_points, dtype=bool)
+    used[wedges] = True
+    number = np.cumsum(used) - 1
+    return np.flatnonzero(used), number[wedges]
 
 
 def _set_of(rows: np.ndarray, sets: list) -> np.ndarray:
