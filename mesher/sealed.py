@@ -412,7 +412,7 @@ def sealed_air(topology, air: np.ndarray, outside_seeds: np.ndarray, cap_cells: 
     n = len(air)
     n_nodes, a, b, split, probes, in_material = air_graph(topology, air, cap_cells, blocked_quads, straddling,
                                                           points, shell)
-    labels = connected_components(n_nodes, a, b)
+    labels = connected_components(n_nodes, a, b, numbered=False)  # each node's smallest node: enough to index by
     outside = np.zeros(n_nodes, dtype=bool)
     outside[labels[outside_seeds[air[outside_seeds]]]] = True
     # A component is air only if a whole cell is in it: a probe that reaches
@@ -542,17 +542,24 @@ def _cell_segments(cells: np.ndarray, nodes: np.ndarray, centres: np.ndarray, ow
     -------
     a, b : (g,) int64
         The nodes each segment would join.
-    start, end : (g, 3) float64
+    spots : (s * m + f, 3) float64
+        The probes, then the face centroids (mm).
+    start, end : (g,) int64
+        Rows of ``spots`` where each segment starts and ends (its points
+        are looked up only for the segments cast).
     rounds : (g,) int64
         :data:`CENTROID_ROUND`, :data:`FIRST_FACE_ROUND` or :data:`LAST_ROUND`.
     """
+    n_cells, n_probes = probe_at.shape[:2]
+    spots = np.concatenate([probe_at.reshape(-1, 3), centres])
+    centre_at = n_cells * n_probes + np.arange(len(cells))
     first_face = np.ones(len(cells), dtype=bool)
     first_face[1:] = cells[1:] != cells[:-1]
     a, b, start, end, rounds = [], [], [], [], []
-    for k in range(probe_at.shape[1]):
+    for k in range(n_probes):
         rows = np.flatnonzero(~in_material[owner_row, k])
         a.append(probes[owner_row[rows], k]), b.append(nodes[rows])
-        start.append(probe_at[owner_row[rows], k]), end.append(centres[rows])
+        start.append(owner_row[rows] * n_probes + k), end.append(centre_at[rows])
         rounds.append(np.full(len(rows), CENTROID_ROUND) if k == 0
                       else np.where(first_face[rows], FIRST_FACE_ROUND, LAST_ROUND))
     # Pairs of faces of one cell: rows i < j with the same cell (at most five faces a cell).
@@ -560,13 +567,14 @@ def _cell_segments(cells: np.ndarray, nodes: np.ndarray, centres: np.ndarray, ow
         i = np.arange(len(cells) - gap)
         i = i[cells[i] == cells[i + gap]]
         a.append(nodes[i]), b.append(nodes[i + gap])
-        start.append(centres[i]), end.append(centres[i + gap])
+        start.append(centre_at[i]), end.append(centre_at[i + gap])
         rounds.append(np.full(len(i), LAST_ROUND))
-    return tuple(np.concatenate(parts) for parts in (a, b, start, end, rounds))
+    a, b, start, end, rounds = (np.concatenate(parts) for parts in (a, b, start, end, rounds))
+    return a, b, spots, start, end, rounds
 
 
-def _joining_segments(n_nodes: int, a: np.ndarray, b: np.ndarray, start: np.ndarray, end: np.ndarray,
-                      rounds: np.ndarray, shell) -> tuple[np.ndarray, np.ndarray]:
+def _joining_segments(n_nodes: int, a: np.ndarray, b: np.ndarray, spots: np.ndarray, start: np.ndarray,
+                      end: np.ndarray, rounds: np.ndarray, shell) -> tuple[np.ndarray, np.ndarray]:
     """The free segments (:meth:`EdgeSamples.clear`) of :func:`_cell_segments`, as graph edges.
 
     A segment whose two nodes the free segments of the rounds before it
@@ -584,7 +592,7 @@ def _joining_segments(n_nodes: int, a: np.ndarray, b: np.ndarray, start: np.ndar
         if step != CENTROID_ROUND and joined_a:
             labels = connected_components(n_nodes, np.concatenate(joined_a), np.concatenate(joined_b), numbered=False)
             rows = rows[labels[a[rows]] != labels[b[rows]]]
-        free = rows[shell.clear(start[rows], end[rows])]
+        free = rows[shell.clear(spots[start[rows]], spots[end[rows]])]
         joined_a.append(a[free])
         joined_b.append(b[free])
     return np.concatenate(joined_a), np.concatenate(joined_b)
