@@ -8,9 +8,10 @@ ray casting does not use. :func:`open3d_core` loads only the compiled module
 (``open3d.pybind``, with ``core.Tensor`` and ``t.geometry.RaycastingScene``):
 the same code, the same answers.
 
-(A child process that loaded Open3D while the parent built the stack was
-tried too: with another job on the second core it made the whole command 2 %
-slower at 1 mm and took 7 % more CPU.)
+(A child process that loaded Open3D while the parent built the stack, the
+casts sent to it through a pipe, was tried too: with another job on the
+second core it made the whole command at 2 mm 7 % faster, for 12 % more CPU
+and a second process holding Open3D; not worth a process per run here.)
 """
 
 from __future__ import annotations
