@@ -48,7 +48,9 @@ import numpy as np
 from .components import connected_components
 from .edges import edge_incidence, split_keys
 from .footprint import Footprint, triangle_components
+from .open3d_core import open3d_core
 from .project import Lattice, cast_z_rays_each, close_shell_seams
+from .threads import pool_size
 
 
 def opening_triangles(triangles: np.ndarray, top_medium: np.ndarray, border_nodes: np.ndarray,
@@ -188,38 +190,57 @@ class EdgeSamples:
         if len(self.keys) == 0 or a == 0:
             return out
         p = self.n_nodes
-        first, last = FACE_SPAN
-        reference = np.full((a, 3, n), -1, dtype=np.int64)
-        below_all = np.full(1, self._shell_above.low - 1.0)
+        # The sampled edge (row of self.keys) of each triangle's edge j, -1 where not sampled.
+        edge = np.full((a, 3), -1, dtype=np.int64)
         for j in range(3):
             u, v = corner_nodes[:, j], corner_nodes[:, (j + 1) % 3]
             keys = np.minimum(u, v) * p + np.maximum(u, v)
             at = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
-            rows = np.flatnonzero(self.keys[at] == keys)
-            if len(rows) == 0:
-                continue
-            swap = (u > v)[rows]
-            small = np.where(swap[:, None], corner_levels[rows, (j + 1) % 3], corner_levels[rows, j])
-            large = np.where(swap[:, None], corner_levels[rows, j], corner_levels[rows, (j + 1) % 3])
-            for k, t in enumerate(self.fractions):
-                level = (1 - t) * small + t * large
-                bottom, top = level[:, :-1], level[:, 1:]
-                query = self.query[at[rows], k]
-                total = self._shell_above(query, np.broadcast_to(below_all, query.shape))[:, None]
-                query = np.broadcast_to(query[:, None], bottom.shape).ravel()
-                low = self._shell_above(query, (bottom + first * (top - bottom)).ravel()).reshape(bottom.shape)
-                high = self._shell_above(query, (bottom + last * (top - bottom)).ravel()).reshape(bottom.shape)
-                counts = np.stack([low, high, total - low], axis=1)  # above the bottom, above the top, below the bottom
+            edge[:, j] = np.where(self.keys[at] == keys, at, -1)
+        # An edge of two triangles has the same rays and levels in both: its counts are found once.
+        tri, j = np.nonzero(edge >= 0)
+        edges, first = np.unique(edge[tri, j], return_index=True)
+        tri, j = tri[first], j[first]
+        ends = np.stack([corner_levels[tri, j], corner_levels[tri, (j + 1) % 3]], axis=1)  # (e, 2, n + 1)
+        swap = corner_nodes[tri, j] > corner_nodes[tri, (j + 1) % 3]
+        small, large = np.where(swap[:, None], ends[:, 1], ends[:, 0]), np.where(swap[:, None], ends[:, 0], ends[:, 1])
+        per_ray = [self._counts_in_cells(self.query[edges, k], (1 - t) * small + t * large)
+                   for k, t in enumerate(self.fractions)]
+        reference = np.full((a, 3, n), -1, dtype=np.int64)
+        for j in range(3):
+            rows = np.flatnonzero(edge[:, j] >= 0)
+            at = np.searchsorted(edges, edge[rows, j])
+            for counts, crossing in per_ray:
+                counts, crossing = counts[at], crossing[at]
                 seen = reference[rows]
                 seen = np.where(seen < 0, counts, seen)
                 reference[rows] = seen
-                out[rows] |= (low != high) | (counts != seen).any(axis=1)
+                out[rows] |= crossing | (counts != seen).any(axis=1)
         return out
+
+    def _counts_in_cells(self, query: np.ndarray, level: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The shell's crossings of rays ``query`` (e,) about cells between ``level`` (e, n + 1) (mm).
+
+        Returns
+        -------
+        counts : (e, 3, n) int64
+            Crossings above each cell's bottom, above its top and below its
+            bottom (the bottom and top of :data:`FACE_SPAN`).
+        crossing : (e, n) bool
+            A crossing lies between them.
+        """
+        first, last = FACE_SPAN
+        bottom, top = level[:, :-1], level[:, 1:]
+        below_all = np.full(len(query), self._shell_above.low - 1.0)
+        total = self._shell_above(query, below_all)[:, None]
+        rays = np.broadcast_to(query[:, None], bottom.shape).ravel()
+        low = self._shell_above(rays, (bottom + first * (top - bottom)).ravel()).reshape(bottom.shape)
+        high = self._shell_above(rays, (bottom + last * (top - bottom)).ravel()).reshape(bottom.shape)
+        return np.stack([low, high, total - low], axis=1), low != high
 
     @functools.cached_property
     def _scene(self):
-        import open3d as o3d
-
+        o3d = open3d_core()
         points, triangles = self.shell_surface
         scene = o3d.t.geometry.RaycastingScene()
         scene.add_triangles(o3d.core.Tensor(np.asarray(points, dtype=np.float32)),
@@ -234,10 +255,7 @@ class EdgeSamples:
         """
         if len(start) == 0:
             return np.zeros(0, dtype=bool)
-        import open3d as o3d
-
-        from .threads import pool_size
-
+        o3d = open3d_core()
         direction = end - start
         length = np.linalg.norm(direction, axis=1)
         unit = direction / np.maximum(length, 1e-300)[:, None]
@@ -254,10 +272,7 @@ class EdgeSamples:
         """
         if not self.closed or len(points) == 0:
             return np.zeros(len(points), dtype=bool)
-        import open3d as o3d
-
-        from .threads import pool_size
-
+        o3d = open3d_core()
         rays = np.hstack([points, np.broadcast_to(PARITY_TILT, points.shape)]).astype(np.float32)
         count = self._scene.count_intersections(o3d.core.Tensor(rays), nthreads=pool_size(2)).numpy()
         return count % 2 == 1
@@ -324,7 +339,9 @@ def sample_edges(footprint: Footprint, near: np.ndarray, head, shell, outward: i
     sample_ij = (subdivisions * ij_a[:, None, :] + steps[None, :, None] * (ij_b - ij_a)[:, None, :]).reshape(-1, 2)
     fine = Lattice(lattice.origin, lattice.spacing_mm / subdivisions,
                    (subdivisions * (lattice.shape[0] - 1) + 1, subdivisions * (lattice.shape[1] - 1) + 1))
-    unique_ij, sample_query = np.unique(sample_ij, axis=0, return_inverse=True)
+    # Rows (i, j) as keys i * ny + j: the same order as unique rows, without a sort of rows.
+    unique_keys, sample_query = np.unique(sample_ij[:, 0] * fine.shape[1] + sample_ij[:, 1], return_inverse=True)
+    unique_ij = np.column_stack(np.divmod(unique_keys, fine.shape[1]))
     grid = np.full(fine.shape, -1, dtype=np.int64)
     grid[unique_ij[:, 0], unique_ij[:, 1]] = np.arange(len(unique_ij))
     head_hits, shell_hits = cast_z_rays_each([head, shell], fine, grid)
@@ -395,7 +412,7 @@ def sealed_air(topology, air: np.ndarray, outside_seeds: np.ndarray, cap_cells: 
     n = len(air)
     n_nodes, a, b, split, probes, in_material = air_graph(topology, air, cap_cells, blocked_quads, straddling,
                                                           points, shell)
-    labels = connected_components(n_nodes, a, b)
+    labels = connected_components(n_nodes, a, b, numbered=False)  # each node's smallest node: enough to index by
     outside = np.zeros(n_nodes, dtype=bool)
     outside[labels[outside_seeds[air[outside_seeds]]]] = True
     # A component is air only if a whole cell is in it: a probe that reaches
@@ -491,22 +508,94 @@ def air_graph(topology, air: np.ndarray, cap_cells: np.ndarray, blocked_quads: n
         probes = np.column_stack([straddlers, first_point + np.arange(len(straddlers) * (n_probes - 1)).reshape(
             len(straddlers), n_probes - 1)])
         n_nodes = first_point + len(straddlers) * (n_probes - 1)
-        starts, ends, a_new, b_new = [], [], [], []
-        owner_row = np.searchsorted(straddlers, cells)
-        for k in range(n_probes):
-            rows = np.flatnonzero(~in_material[owner_row, k])
-            starts.append(probe_at[owner_row[rows], k]), ends.append(centres[rows])
-            a_new.append(probes[owner_row[rows], k]), b_new.append(nodes[rows])
-        # Pairs of faces of one cell: rows i < j with the same cell (at most five faces a cell).
-        for gap in range(1, 5):
-            i = np.arange(len(cells) - gap)
-            i = i[cells[i] == cells[i + gap]]
-            starts.append(centres[i]), ends.append(centres[i + gap])
-            a_new.append(nodes[i]), b_new.append(nodes[i + gap])
-        free = shell.clear(np.concatenate(starts), np.concatenate(ends))
-        a_parts.append(np.concatenate(a_new)[free])
-        b_parts.append(np.concatenate(b_new)[free])
+        segments = _cell_segments(cells, nodes, centres, np.searchsorted(straddlers, cells), probe_at, probes,
+                                  in_material)
+        a_new, b_new = _joining_segments(n_nodes, *segments, shell)
+        a_parts.append(a_new)
+        b_parts.append(b_new)
     return n_nodes, np.concatenate(a_parts), np.concatenate(b_parts), split, probes, in_material
+
+
+#: The rounds of :func:`_joining_segments`: probe 0 (the centroid) to each face of its cell, every other
+#: probe to the first face of its cell, then the rest (probes to the other faces, pairs of faces).
+CENTROID_ROUND, FIRST_FACE_ROUND, LAST_ROUND = 0, 1, 2
+
+
+def _cell_segments(cells: np.ndarray, nodes: np.ndarray, centres: np.ndarray, owner_row: np.ndarray,
+                   probe_at: np.ndarray, probes: np.ndarray, in_material: np.ndarray) -> tuple:
+    """The segments inside the straddling cells that may join two graph nodes (see :func:`air_graph`).
+
+    Parameters
+    ----------
+    cells, nodes : (f,) int64
+        The straddling cell of each of its open faces, sorted, and the face's node.
+    centres : (f, 3) float64
+        The faces' centroids (mm).
+    owner_row : (f,) int64
+        Row of the face's cell in ``probe_at``.
+    probe_at : (s, m, 3) float64
+        The probes of each straddling cell (mm).
+    probes, in_material : (s, m) int64, bool
+        Their nodes, and those in the shell's material (no segment starts there).
+
+    Returns
+    -------
+    a, b : (g,) int64
+        The nodes each segment would join.
+    spots : (s * m + f, 3) float64
+        The probes, then the face centroids (mm).
+    start, end : (g,) int64
+        Rows of ``spots`` where each segment starts and ends (its points
+        are looked up only for the segments cast).
+    rounds : (g,) int64
+        :data:`CENTROID_ROUND`, :data:`FIRST_FACE_ROUND` or :data:`LAST_ROUND`.
+    """
+    n_cells, n_probes = probe_at.shape[:2]
+    spots = np.concatenate([probe_at.reshape(-1, 3), centres])
+    centre_at = n_cells * n_probes + np.arange(len(cells))
+    first_face = np.ones(len(cells), dtype=bool)
+    first_face[1:] = cells[1:] != cells[:-1]
+    a, b, start, end, rounds = [], [], [], [], []
+    for k in range(n_probes):
+        rows = np.flatnonzero(~in_material[owner_row, k])
+        a.append(probes[owner_row[rows], k]), b.append(nodes[rows])
+        start.append(owner_row[rows] * n_probes + k), end.append(centre_at[rows])
+        rounds.append(np.full(len(rows), CENTROID_ROUND) if k == 0
+                      else np.where(first_face[rows], FIRST_FACE_ROUND, LAST_ROUND))
+    # Pairs of faces of one cell: rows i < j with the same cell (at most five faces a cell).
+    for gap in range(1, 5):
+        i = np.arange(len(cells) - gap)
+        i = i[cells[i] == cells[i + gap]]
+        a.append(nodes[i]), b.append(nodes[i + gap])
+        start.append(centre_at[i]), end.append(centre_at[i + gap])
+        rounds.append(np.full(len(i), LAST_ROUND))
+    a, b, start, end, rounds = (np.concatenate(parts) for parts in (a, b, start, end, rounds))
+    return a, b, spots, start, end, rounds
+
+
+def _joining_segments(n_nodes: int, a: np.ndarray, b: np.ndarray, spots: np.ndarray, start: np.ndarray,
+                      end: np.ndarray, rounds: np.ndarray, shell) -> tuple[np.ndarray, np.ndarray]:
+    """The free segments (:meth:`EdgeSamples.clear`) of :func:`_cell_segments`, as graph edges.
+
+    A segment whose two nodes the free segments of the rounds before it
+    already join adds nothing to the components: it is not cast. The
+    components of :func:`sealed_air` are those of all free segments.
+
+    Returns
+    -------
+    a, b : (j,) int64
+        The nodes the free segments cast join.
+    """
+    joined_a, joined_b = [], []
+    for step in (CENTROID_ROUND, FIRST_FACE_ROUND, LAST_ROUND):
+        rows = np.flatnonzero(rounds == step)
+        if step != CENTROID_ROUND and joined_a:
+            labels = connected_components(n_nodes, np.concatenate(joined_a), np.concatenate(joined_b), numbered=False)
+            rows = rows[labels[a[rows]] != labels[b[rows]]]
+        free = rows[shell.clear(spots[start[rows]], spots[end[rows]])]
+        joined_a.append(a[free])
+        joined_b.append(b[free])
+    return np.concatenate(joined_a), np.concatenate(joined_b)
 
 
 def _face_centres(topology, points: np.ndarray, faces: np.ndarray) -> np.ndarray:
