@@ -291,7 +291,8 @@ class Panel:
         self.press.set_value(2.0)
         self.press_button = _button("Press respirator", lambda: self._press(c))
         self.press_button.tooltip = ("CalculiX: surface 2 as a rigid respirator pressed into the tissue layer; "
-                                     "the pressure on the skin is shown, the files go to FACE_contact/")
+                                     "the pressure on the skin is shown, the files go to FACE_contact/ "
+                                     "beside the session file")
         self.contact_row = _row(self.press_button, gui.Label("by (mm)"), self.press)
         box.add_child(self.contact_row)
         self.progress = gui.ProgressBar()
@@ -365,12 +366,15 @@ class Panel:
         return True
 
     def _press(self, c) -> None:
-        """Run the contact model; its files go to ``FACE_contact`` in the current folder."""
+        """Run the contact model; its files go to ``FACE_contact`` beside the session
+        file, or in the current folder while the work has no session file."""
         from pathlib import Path
 
         face = c.state.face_slot()
         name = face.surface.name if face is not None else "face"
-        c.contact(self.press.double_value, Path.cwd() / f"{name}_contact")
+        session = c.state.session_path
+        folder = Path(session).parent if session is not None else Path.cwd()
+        c.contact(self.press.double_value, folder / f"{name}_contact")
 
     def _open_typed(self, c, w, text: str) -> None:
         """Open the path field's file; the field empties once it is open (so
