@@ -111,7 +111,8 @@ class VirtualSurface:
         The virtual surface (mm): the skin's triangles, moved vertices.
     thickness_mm : (n,) float64
         Depth at each face vertex (mm): the distance from skin vertex to bone
-        vertex along the offset direction.
+        vertex, along the offset direction except where the bone was moved
+        along z near a landmark the fold guard released.
     report : dict
         JSON-ready: method, offset, min/max thickness (inside the landmarks' hull
         when there is a region) with vertex, position and
