@@ -9,7 +9,9 @@ angle (:func:`mesher.point_insertion.insert_point`). The triangulation stays
 conforming (every interior edge shared by two triangles); nodes on the border
 of Segment K and nodes already pinned are never moved. Each new triangle keeps
 the cell size of the one it came from. The rays of the pinned nodes are cast
-where they are (:meth:`~mesher.footprint.Footprint.pinned_rays`).
+where they are (:meth:`~mesher.footprint.Footprint.pinned_rays`). Points much
+closer together than the grid get rings of extra nodes around them
+(:func:`grading_points`), so that the triangles between them are not slivers.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ class Pinned:
         The node at each point; -1 where the point lies outside Segment K.
     report : dict
         JSON-ready: points pinned, by kind (moved, split, fan, already a node),
+        the grading nodes added around close points (``grading_points``),
         the smallest angle of the base triangles around them before and after
         (within two rings of every node placed or moved; degrees), and
         the edges flipped and the neighbouring nodes moved to improve it.
@@ -88,6 +91,8 @@ def pin_nodes(footprint: Footprint, points_xy: np.ndarray) -> Pinned:
     Pinned
     """
     points_xy = np.asarray(points_xy, dtype=np.float64).reshape(-1, 2)
+    nodes_wanted = points_xy
+    points_xy = np.vstack([points_xy, grading_points(points_xy, footprint)])
     xy = np.array(footprint.xy)
     tri = footprint.triangles
     sizes = footprint.triangle_size_mm
@@ -130,12 +135,53 @@ def pin_nodes(footprint: Footprint, points_xy: np.ndarray) -> Pinned:
     after = _smallest_angle(xy, tri[np.isin(tri, region).any(axis=1)])
     original = footprint.triangles
     before = _smallest_angle(footprint.xy, original[np.isin(original, region[region < footprint.n_nodes]).any(axis=1)])
-    report = {"points": len(points_xy), "outside": kinds.count("outside"),
+    report = {"points": len(nodes_wanted), "outside": kinds[:len(nodes_wanted)].count("outside"),
+              "grading_points": int(len(points_xy) - len(nodes_wanted)),
               "kinds": {k: kinds.count(k) for k in ("moved", "triangle", "edge", "vertex") if k in kinds},
               "min_angle_deg_before": before, "min_angle_deg_after": after,
               "min_angle_deg_changed": float(min(angles, default=180.0)), "edges_flipped": flips,
               "nodes_relaxed": int(len(relaxed))}
-    return Pinned(out, np.array(nodes, dtype=np.int64), report)
+    return Pinned(out, np.array(nodes[:len(nodes_wanted)], dtype=np.int64), report)
+
+
+#: Two points closer than this fraction of the grid get rings of nodes around
+#: them, so that the triangles between them are not slivers.
+CLOSE_FRACTION = 0.3
+
+#: Nodes per ring, and each ring's radius over the previous one's.
+RING_NODES, RING_GROWTH = 6, 2.0
+
+
+def grading_points(points_xy: np.ndarray, footprint: Footprint) -> np.ndarray:
+    """(g, 2) float64: rings of extra nodes around points that lie close together.
+
+    Two points ``d`` apart, much closer than the grid ``h`` (a landmark whose
+    bone point is nearly below it), would make thin triangles between them
+    and the grid's nodes, whose cells the quality repair leaves out: the
+    landmark then lies on the mesh's border. Around each such pair, rings of
+    :data:`RING_NODES` nodes at radii ``1.5 d``, ``3 d``, ... (below ``0.35 h``)
+    about its midpoint grade the triangles from ``d`` to ``h``.
+    """
+    if len(points_xy) < 2:
+        return np.zeros((0, 2))
+    from scipy.spatial import cKDTree
+
+    h = float(np.min(footprint.triangle_size_mm)) if len(footprint.triangle_size_mm) else 0.0
+    pairs = cKDTree(points_xy).query_pairs(CLOSE_FRACTION * h, output_type="ndarray")
+    rings = []
+    for a, b in pairs:
+        d = float(np.linalg.norm(points_xy[a] - points_xy[b]))
+        if d <= 1e-9:
+            continue
+        centre = 0.5 * (points_xy[a] + points_xy[b])
+        axis = np.arctan2(*(points_xy[b] - points_xy[a])[::-1])
+        radius, k = 1.5 * d, 0
+        while radius < 0.35 * h:
+            angle = axis + 2 * np.pi / RING_NODES * (np.arange(RING_NODES) + 0.5 * (k % 2))
+            rings.append(centre + radius * np.column_stack([np.cos(angle), np.sin(angle)]))
+            radius *= RING_GROWTH
+            k += 1
+    return np.vstack(rings) if rings else np.zeros((0, 2))
 
 
 #: Passes of edge flips around the pinned nodes.

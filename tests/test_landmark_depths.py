@@ -106,9 +106,9 @@ def test_thickness_at_every_landmark_is_its_depth(face, landmarks, method, grid,
     meshed = np.isfinite(thickness)
     check = result.report["virtual"]["landmark_error"]
     assert [n for n, ok in zip(landmarks.names, meshed) if not ok] == check["not_meshed"]
-    # The menton and the gonia sit at steep skin; at 5 mm with a normal offset the glabella lies on the
-    # mesh's border, where the skin and bone faces end on either side of it.
-    assert meshed.sum() >= len(landmarks) - 4
+    # The menton and the gonia sit at steep skin, outside the tissue region. (The glabella, whose skin and
+    # bone nodes are 0.18 mm apart with the normal offset, is meshed: rings of nodes grade the triangles.)
+    assert meshed.sum() >= len(landmarks) - 3
     error = np.abs(thickness - landmarks.depths)
     exact = meshed & kept
     assert error[meshed].max() < EXACT_MM, dict(zip(np.array(landmarks.names)[meshed], error[meshed].round(4)))
