@@ -79,14 +79,16 @@ def landmark_errors(mesh, names, skin_points: np.ndarray, directions: np.ndarray
     thickness = _thickness(mesh, skin_points + RAY_OUTSIDE_MM * directions, directions)
     missed = ~np.isfinite(thickness)
     if missed.any():
-        side = np.cross(directions[missed], [1.0, 0.0, 0.0])
-        side[np.linalg.norm(side, axis=1) < 0.5] = np.cross(directions[missed], [0.0, 1.0, 0.0])[
-            np.linalg.norm(side, axis=1) < 0.5]
+        d = directions[missed]
+        # Two unit vectors across each ray: from x, or from y where the ray runs nearly along x.
+        across = np.where((np.abs(d[:, 0]) > 0.9)[:, None], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0])
+        side = np.cross(d, across)
         side /= np.linalg.norm(side, axis=1, keepdims=True)
-        other = np.cross(directions[missed], side)
-        offsets = [side, -side, other, -other]
-        start = skin_points[missed] + RAY_OUTSIDE_MM * directions[missed]
-        around = np.array([_thickness(mesh, start + RAY_SIDE_MM * o, directions[missed]) for o in offsets])
+        other = np.cross(d, side)
+        start = skin_points[missed] + RAY_OUTSIDE_MM * d
+        # All side rays in one cast (each cast builds the faces' scenes).
+        aside = np.vstack([start + RAY_SIDE_MM * o for o in (side, -side, other, -other)])
+        around = _thickness(mesh, aside, np.tile(d, (4, 1))).reshape(4, -1)
         hit = np.isfinite(around)
         total = np.where(hit, around, 0.0).sum(axis=0)
         count = hit.sum(axis=0)

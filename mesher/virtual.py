@@ -412,7 +412,7 @@ class VirtualSurfaceBuilder:
         surface = Surface(bone, self.face.triangles, name=f"{self.face.name} bone ({self.method}, {self.offset})",
                           source=None, units="mm")
         depth.setflags(write=False)
-        report = self._report(depth, lateral, inherited, met)
+        report = self._report(depth, lateral, inherited, turn)
         report["clamped"] = clamp
         if self.region is not None:
             report["region"] = self.region.describe()
@@ -572,7 +572,7 @@ class VirtualSurfaceBuilder:
             np.add.at(count, self.face.triangles[:, k], 1)
         return total / np.maximum(count, 1)
 
-    def _report(self, depth: np.ndarray, lateral: np.ndarray, inherited: np.ndarray, met=None) -> dict:
+    def _report(self, depth: np.ndarray, lateral: np.ndarray, inherited: np.ndarray, turn: dict) -> dict:
         nearest = self._nearest_landmark()
 
         def at(index):
@@ -596,7 +596,7 @@ class VirtualSurfaceBuilder:
             "mean_thickness_mm": float(depth[within].mean()),
             "coverage": float(self.coverage),
             "turned_vertices": int((lateral < 1).sum()),
-            "turned": self._turn_report(lateral, met),
+            "turned": turn,
             "landmark_vertices": {"inserted": int(sum(k != "vertex" for k in self.landmark_insertion.kinds)),
                                   "min_angle_deg": self.landmark_insertion.min_angle_deg},
             "overhang_vertices": int(inherited.sum()),
